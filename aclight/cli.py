@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
+import enum
+
 import typer
 from rich.console import Console
 
@@ -184,24 +186,41 @@ class _Choices:
             raise typer.BadParameter(str(exc)) from None
 
 
-def _options(diffuse_val, quantize, fix_d1, fix_d2, leak_point):
+def _options(diffuse_val, quantize, fixes, fixd_set="pool", leak=None, leak_point=None):
+    """The engines' ``Options`` from the command line; ``fixes`` is (fix_d1, .., fix_d4)."""
     from .engines import Options
 
     point = None
     if leak_point:
         try:
             point = tuple(float(x) for x in leak_point.split(","))
-            if len(point) != 3:
+            if len(point) not in (3, 4):
                 raise ValueError
         except ValueError:
-            raise fail(f"--leak-point takes x,y,z in metres, not {leak_point!r}", EXIT_USAGE) from None
+            raise fail(f"--leak-point takes x,y,z[,r] in metres, not {leak_point!r}", EXIT_USAGE) from None
+    if leak == "point" and point is None:
+        raise fail("--leak point needs --leak-point x,y,z[,r]", EXIT_USAGE)
     try:
         return Options(
-            diffuse_val=diffuse_val, quantize=quantize, fix_d1=fix_d1, fix_d2=fix_d2,
-            leak_point=point,
+            diffuse_val=diffuse_val, quantize=quantize,
+            fix_d1=fixes[0], fix_d2=fixes[1], fix_d3=fixes[2], fix_d4=fixes[3],
+            fixd_set=getattr(fixd_set, "value", fixd_set), leak=leak, leak_point=point,
         )
     except AclightError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
+
+
+def _leak_choice(value: str | None) -> str | None:
+    import re
+
+    from .engines.acdream import FIXED_MEMBERS
+
+    if value is None:
+        return None
+    valid = [*FIXED_MEMBERS, "point"]
+    if value in valid or re.fullmatch(r"object:[SD]\d+", value):
+        return value
+    raise typer.BadParameter(str(ChoiceError("D-2 member", value, [*valid, "object:S<n>", "object:D<n>"])))
 
 
 DiffuseOpt = Annotated[
@@ -212,16 +231,43 @@ QuantizeOpt = Annotated[
 ]
 FixD1Opt = Annotated[
     Optional[bool],
-    typer.Option("--fix-d1/--no-fix-d1", help="Clamp acdream's light sum alone (default: per engine)."),
+    typer.Option("--fix-d1/--no-fix-d1", help="D-1 fixed: clamp acdream's light sum alone (default: per engine)."),
 ]
 FixD2Opt = Annotated[
     Optional[bool],
-    typer.Option("--fix-d2/--no-fix-d2", help="Give each cell its own light set (default: per engine)."),
+    typer.Option("--fix-d2/--no-fix-d2", help="D-2 fixed: the shell binds its own light set (default: per engine)."),
+]
+FixD3Opt = Annotated[
+    Optional[bool],
+    typer.Option("--fix-d3/--no-fix-d3", help="D-3 fixed: static lights take the wrap, not OBJECT mode (default: fixed)."),
+]
+FixD4Opt = Annotated[
+    Optional[bool],
+    typer.Option("--fix-d4/--no-fix-d4", help="D-4 fixed: no sun on the shell (default: per engine)."),
+]
+class FixDSet(str, enum.Enum):
+    """The shell's own set under Fix D-2 (``aclight.engines.base.FIXD_SETS``)."""
+
+    pool = "pool"
+    sphere8 = "sphere8"
+
+
+FixDSetOpt = Annotated[
+    FixDSet,
+    typer.Option("--fixd-set",
+                 help="The shell's own set under Fix D-2: the whole pool (as shipped) or the design note's 8."),
 ]
 LeakOpt = Annotated[
     Optional[str],
-    typer.Option("--leak-point", help="x,y,z (m) whose light set leaks under D-2 (default: the viewer light)."),
+    typer.Option("--leak", callback=_leak_choice,
+                 help="Pin D-2 to one light set: empty, viewer-x8, player, cell, object:S3, point (default: all)."),
 ]
+LeakPointOpt = Annotated[
+    Optional[str],
+    typer.Option("--leak-point", help="x,y,z[,r] (m): add the set selected there to D-2's family."),
+]
+
+
 SceneOpt = Annotated[
     Optional[Path], typer.Option("--scene", help="A TOML file of hand-written cells to add.")
 ]
@@ -254,6 +300,8 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         evaluation = evaluate_frame(lit, engines, options)
     except EvaluateError as exc:
         raise fail(str(exc), EXIT_INPUT) from None
+    except ChoiceError as exc:  # a --leak member this scene does not have
+        raise fail(str(exc), EXIT_USAGE) from None
     diagnostics = list(capture.diagnostics) + list(notes) + list(evaluation.diagnostics)
     if not any(c.geometry.walls for c in evaluation.cells):
         _print_found(capture.source, diagnostics)
@@ -298,13 +346,17 @@ def eval_command(
     quantize: QuantizeOpt = True,
     fix_d1: FixD1Opt = None,
     fix_d2: FixD2Opt = None,
-    leak_point: LeakOpt = None,
+    fix_d3: FixD3Opt = None,
+    fix_d4: FixD4Opt = None,
+    fixd_set: FixDSetOpt = FixDSet.pool,
+    leak: LeakOpt = None,
+    leak_point: LeakPointOpt = None,
 ) -> None:
     """Each wall's brightness under each engine, and the retail bake against the capture."""
     from . import report
 
     engines = engine or _engine_names()
-    options = _options(diffuse_val, quantize, fix_d1, fix_d2, leak_point)
+    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, choice = _evaluation(capture_file, scene, frame, engines, options, method)
     truths = evaluation.ground_truth() if "retail" in engines else ()
     if as_json:
@@ -313,6 +365,7 @@ def eval_command(
                 "cell_id": b.cell_id, "wall": b.wall, "engine": b.engine, "rgb": list(b.mean_rgb),
                 "luminance": b.luminance, "max_channel": b.max_channel,
                 "saturated_fraction": b.saturated_share, "area": b.area,
+                **({"range": _range_doc(b.range)} if b.range is not None else {}),
             }
             for name in engines
             for b in evaluation.brightness(name)
@@ -331,6 +384,14 @@ def eval_command(
             out.print(report.ground_truth_table(truths))
         _print_choice(choice, explain_method)
         _print_found(capture.source, diagnostics)
+
+
+def _range_doc(r) -> dict:
+    """A wall's range over a light-set family, as the eval and diff contracts give it."""
+    return {
+        "family": r.family, "min": r.min, "max": r.max, "min_member": r.min_member, "max_member": r.max_member,
+        "min_rgb": list(r.min_rgb), "max_rgb": list(r.max_rgb), "members": len(r.members),
+    }
 
 
 def _dumps(doc) -> str:
@@ -368,7 +429,11 @@ def diff(
     quantize: QuantizeOpt = True,
     fix_d1: FixD1Opt = None,
     fix_d2: FixD2Opt = None,
-    leak_point: LeakOpt = None,
+    fix_d3: FixD3Opt = None,
+    fix_d4: FixD4Opt = None,
+    fixd_set: FixDSetOpt = FixDSet.pool,
+    leak: LeakOpt = None,
+    leak_point: LeakPointOpt = None,
 ) -> None:
     """Wall by wall, engine b against engine a; exit 1 when any wall differs."""
     from . import report
@@ -379,36 +444,47 @@ def diff(
         return
     if len(captures) != 1:
         raise fail("diff takes one capture (engines) or two (their lights)", EXIT_USAGE)
-    options = _options(diffuse_val, quantize, fix_d1, fix_d2, leak_point)
+    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, choice = _evaluation(captures[0], scene, frame, [a, b], options, method)
     ba, bb = evaluation.brightness(a), evaluation.brightness(b)
     comparisons = compare(ba, bb, tolerance=tolerance)
     by_a, by_b = {x.wall: x for x in ba}, {x.wall: x for x in bb}
     causes = {
-        c.wall: difference_causes(evaluation, c.wall, a, b)
+        c.wall: difference_causes(evaluation, c.wall, a, b, c)
         for c in comparisons
         if c.verdict != "matches"
     }
-    differ = [c for c in comparisons if c.verdict != "matches"]
-    leak = next((d.message for d in evaluation.diagnostics if d.code == "d2-leaked-set"), None)
+    differ = [c for c in comparisons if c.verdict not in ("matches", "undetermined")]
+    undetermined = [c for c in comparisons if c.verdict == "undetermined"]
+    leak = [d.message for d in evaluation.diagnostics if d.code == "d2-leaked-set"]
     if as_json:
+        def wall_doc(c) -> dict:
+            doc = {
+                "cell_id": by_a[c.wall].cell_id, "wall": c.wall,
+                "a_rgb": list(c.reference_rgb), "b_rgb": list(c.rgb),
+                "a_luminance": c.reference_luminance, "b_luminance": c.luminance,
+                "delta_luminance": c.delta_luminance,
+                "delta_max_channel": c.delta_max_channel,
+                "hue_shift_deg": c.hue_shift_deg, "verdict": c.verdict,
+                "why": list(causes.get(c.wall, ())),
+            }
+            if by_b[c.wall].range is not None:
+                doc["range"] = _range_doc(by_b[c.wall].range)
+                doc["b_member"] = c.member
+            if by_a[c.wall].range is not None:
+                doc["a_range"] = _range_doc(by_a[c.wall].range)
+                doc["a_member"] = c.reference_member
+            if c.delta_luminance_range is not None:
+                doc["delta_luminance_range"] = list(c.delta_luminance_range)
+                doc["undetermined_by"] = c.undetermined_by
+            return doc
+
         doc = {
             "source": capture.source, "frame": evaluation.frame.index, "a": a, "b": b,
             "tolerance": tolerance, "method": _method_doc(choice),
-            "walls": [
-                {
-                    "cell_id": by_a[c.wall].cell_id, "wall": c.wall,
-                    "a_rgb": list(by_a[c.wall].mean_rgb), "b_rgb": list(by_b[c.wall].mean_rgb),
-                    "a_luminance": c.reference_luminance, "b_luminance": c.luminance,
-                    "delta_luminance": c.delta_luminance,
-                    "delta_max_channel": c.delta_max_channel,
-                    "hue_shift_deg": c.hue_shift_deg, "verdict": c.verdict,
-                    "why": list(causes.get(c.wall, ())),
-                }
-                for c in comparisons
-            ],
-            "summary": {"walls": len(comparisons), "differ": len(differ)},
-            "leaked_set": leak,
+            "walls": [wall_doc(c) for c in comparisons],
+            "summary": {"walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined)},
+            "leaked_set": "; ".join(leak) or None,
             "diagnostics": [d.model_dump(mode="json") for d in diagnostics],
         }
         _json_dump(_dumps(doc))
@@ -416,8 +492,8 @@ def diff(
         rows = [(c, by_a[c.wall], by_b[c.wall]) for c in comparisons]
         out.print(report.diff_table(rows, causes, a, b, capture.source, tolerance))
         out.print(report.diff_summary(comparisons, a, b))
-        if leak:
-            out.print(report.note(f"D-2: {leak}", style="yellow"))
+        for line in leak:
+            out.print(report.note(line, style="yellow"))
         _print_choice(choice, explain_method)
         _print_found(capture.source, diagnostics)
     if differ:
@@ -455,17 +531,21 @@ def explain(
     quantize: QuantizeOpt = True,
     fix_d1: FixD1Opt = None,
     fix_d2: FixD2Opt = None,
-    leak_point: LeakOpt = None,
+    fix_d3: FixD3Opt = None,
+    fix_d4: FixD4Opt = None,
+    fixd_set: FixDSetOpt = FixDSet.pool,
+    leak: LeakOpt = None,
+    leak_point: LeakPointOpt = None,
 ) -> None:
     """One wall's vertices: each light's capped term, the running sum, and where clamps cut."""
     from . import report
     from .evaluate import EvaluateError
 
-    options = _options(diffuse_val, quantize, fix_d1, fix_d2, leak_point)
+    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, _ = _evaluation(capture_file, scene, frame, [engine], options)
     try:
         expl = evaluation.explain(wall, engine)
-    except EvaluateError as exc:
+    except (EvaluateError, ChoiceError) as exc:
         raise fail(str(exc), EXIT_USAGE) from None
     if as_json:
         _json_dump(expl.model_dump_json())

@@ -42,7 +42,7 @@ from aclight.schemas import (
 )
 
 RGB = tuple[float, float, float]
-Verdict = Literal["blown out", "too dark", "hue shifted", "matches", "undefined"]
+Verdict = Literal["blown out", "too dark", "hue shifted", "matches", "undefined", "undetermined"]
 
 # ----------------------------------------------------------------------------- tolerances
 
@@ -427,8 +427,26 @@ def sampled_triangle_mean(values: ArrayLike, k: int, ceiling: float | None = 1.0
     return samples.mean(axis=-1)
 
 
+class WallRange(Model):
+    """A wall's brightness over every member of a light-set family (D-2, §6): the range
+    of its luminance Y, which member gives each end, and every member's mean colour."""
+
+    family: str
+    members: tuple[str, ...]
+    member_rgb: tuple[RGB, ...]
+    member_luminance: tuple[float, ...]
+    min: float
+    max: float
+    min_member: str
+    max_member: str
+    min_rgb: RGB
+    max_rgb: RGB
+
+
 class WallBrightness(Model):
-    """One engine's brightness of one wall (§8), before texture."""
+    """One engine's brightness of one wall (§8), before texture. For an engine whose light
+    set is a family (``range`` set), the single-valued fields hold the member at the
+    range's lower end."""
 
     wall: str
     cell_id: int
@@ -442,19 +460,33 @@ class WallBrightness(Model):
     vertices: int
     undefined_vertices: int
     area: float
+    range: WallRange | None = None
 
 
-def _triangle_means(wall: Wall, result: EngineResult, k: int | None) -> NDArray[np.float64]:
-    """(T, 3) each triangle's mean on-screen colour per channel."""
-    if result.fragment_clamp:
-        if result.lit is None:
-            raise EvaluateError(f"engine {result.engine!r} clamps per fragment but gave no lit")
-        per_vertex = result.lit[wall.triangles]  # (T, 3 vertices, 3 channels)
-        f = np.swapaxes(per_vertex, 1, 2)
+def _triangle_means(wall: Wall, lit_or_color: NDArray[np.float64], fragment_clamp: bool,
+                    k: int | None) -> NDArray[np.float64]:
+    """(..., T, 3) each triangle's mean on-screen colour per channel, from per-vertex
+    values (..., V, 3): acdream's lit (``fragment_clamp``) or a saturated colour."""
+    f = np.swapaxes(lit_or_color[..., wall.triangles, :], -1, -2)  # (..., T, 3 channels, 3 vertices)
+    if fragment_clamp:
         return clipped_linear_mean(f) if k is None else sampled_triangle_mean(f, k, 1.0)
-    f = np.swapaxes(result.color[wall.triangles], 1, 2)
     # per-vertex saturated colours interpolated linearly: the centroid is the exact mean
     return f.mean(axis=-1) if k is None else sampled_triangle_mean(f, k, None)
+
+
+def _wall_means(wall: Wall, values: NDArray[np.float64], fragment_clamp: bool, k: int | None):
+    """Area-weighted mean colour (..., 3), and the share of the wall's defined vertices with
+    a saturated channel (...,), with the count of undefined vertices (...,)."""
+    means = _triangle_means(wall, values, fragment_clamp, k)
+    weights = wall.triangle_areas
+    mean = (weights[:, None] * means).sum(axis=-2) / weights.sum()
+    colors = np.minimum(values[..., wall.vertex_indices, :], 1.0) if fragment_clamp else values[..., wall.vertex_indices, :]
+    defined = ~np.isnan(colors).any(axis=-1)
+    saturated = ((colors >= SATURATED).any(axis=-1) & defined).sum(axis=-1)
+    n_defined = defined.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(n_defined > 0, saturated / np.maximum(n_defined, 1), np.nan)
+    return mean, share, (~defined).sum(axis=-1)
 
 
 def _brightness(wall: Wall, result: EngineResult, k: int | None) -> WallBrightness:
@@ -463,24 +495,39 @@ def _brightness(wall: Wall, result: EngineResult, k: int | None) -> WallBrightne
             f"{wall.name} indexes vertex {int(wall.triangles.max())} but the {result.engine!r} "
             f"result has {result.color.shape[0]} vertices"
         )
-    means = _triangle_means(wall, result, k)
-    weights = wall.triangle_areas
-    mean = (weights[:, None] * means).sum(axis=0) / weights.sum()
-    verts = wall.vertex_indices
-    colors = result.color[verts]
-    defined = ~np.isnan(colors).any(axis=1)
-    saturated = (colors[defined] >= SATURATED).any(axis=1)
-    share = float(saturated.mean()) if defined.any() else math.nan
+    if result.fragment_clamp and result.lit is None:
+        raise EvaluateError(f"engine {result.engine!r} clamps per fragment but gave no lit")
+    family = result.family
+    values = result.lit if result.fragment_clamp else result.color
+    if family is not None:
+        values = family.lit
+    mean, share, undefined = _wall_means(wall, values, result.fragment_clamp, k)
+    wall_range = None
+    if family is not None:
+        ys = mean @ np.asarray(LUMINANCE_WEIGHTS)
+        rgbs = tuple(_rgb(m) for m in mean)
+        if np.isnan(ys).all():
+            lo = hi = 0
+        else:
+            lo, hi = int(np.nanargmin(ys)), int(np.nanargmax(ys))
+        wall_range = WallRange(
+            family=family.bug, members=family.members, member_rgb=rgbs,
+            member_luminance=tuple(float(y) for y in ys),
+            min=float(ys[lo]), max=float(ys[hi]), min_member=family.members[lo], max_member=family.members[hi],
+            min_rgb=rgbs[lo], max_rgb=rgbs[hi],
+        )
+        mean, share, undefined = mean[lo], share[lo], undefined[lo]
     return WallBrightness(
         wall=wall.name, cell_id=wall.cell_id, engine=result.engine,
         method="exact" if k is None else "sampled", samples_per_triangle=k,
-        mean_rgb=tuple(float(x) for x in mean),  # type: ignore[arg-type]
+        mean_rgb=_rgb(mean),
         luminance=luminance(mean),
         max_channel=float(np.max(mean)),
-        saturated_share=share,
-        vertices=int(verts.size),
-        undefined_vertices=int((~defined).sum()),
+        saturated_share=float(share),
+        vertices=int(wall.vertex_indices.size),
+        undefined_vertices=int(undefined),
         area=wall.area,
+        range=wall_range,
     )
 
 
@@ -490,7 +537,8 @@ def luminance(rgb: ArrayLike) -> float:
 
 
 def wall_brightness(wall: Wall, result: EngineResult) -> WallBrightness:
-    """The exact §8 brightness of a wall under one engine.
+    """The exact §8 brightness of a wall under one engine (under each member of its
+    light-set family, when it has one: ``WallBrightness.range``).
 
     retail / d3d-naive (``fragment_clamp`` False): colours are saturated per vertex and
     interpolated linearly, so a triangle's mean is the mean of its 3 vertex colours.
@@ -525,6 +573,11 @@ class WallComparison(Model):
     largest_channel_delta : the signed per-channel Δ of largest magnitude, and its channel.
     hue_shift_deg         : the angle between the two mean RGB vectors, in degrees: 0 for
                             the same chromaticity at any brightness; NaN when either is black.
+    reference_rgb, rgb    : the two mean colours compared. Where a side's light set is a
+                            family (D-2), the member of that side nearest the other in Y.
+    reference_member, member : that member's name on each side (None: no family).
+    delta_luminance_range : ΔY's range over every member of the families (None: no family).
+    undetermined_by       : the family that leaves the verdict open ("D-2"), else None.
     """
 
     wall: str
@@ -538,6 +591,12 @@ class WallComparison(Model):
     largest_delta_channel: Literal["R", "G", "B"]
     hue_shift_deg: float
     verdict: Verdict
+    reference_rgb: RGB | None = None
+    rgb: RGB | None = None
+    reference_member: str | None = None
+    member: str | None = None
+    delta_luminance_range: tuple[float, float] | None = None
+    undetermined_by: str | None = None
 
 
 def hue_angle_deg(a: ArrayLike, b: ArrayLike) -> float:
@@ -565,6 +624,13 @@ def compare(
 
     Verdict, first that applies:
       "undefined"   either mean is NaN (a zero normal under acdream);
+    where either side's light set is a family (``WallBrightness.range``, D-2, §6), over
+    ΔY's range [min, max] across its members:
+      "blown out"   min ΔY > tolerance (brighter under every member);
+      "too dark"    max ΔY < −tolerance (darker under every member);
+      "undetermined" otherwise: some member lands within the tolerance, or the range
+                    straddles it, so the capture cannot tell;
+    else:
       "blown out"   ΔY > tolerance;
       "too dark"    ΔY < −tolerance;
       "hue shifted" some channel moves by more than ``tolerance`` and the hue angle
@@ -585,13 +651,35 @@ def compare(
     out = []
     for name, ra in a.items():
         rb = b[name]
-        delta = np.subtract(rb.mean_rgb, ra.mean_rgb)
+        rgb_a, y_a, member_a = _side(ra)
+        rgb_b, y_b, member_b = _side(rb)
+        spread = None
+        if ra.range is not None or rb.range is not None:
+            # each side's ends: a family spans [min, max], a single result is one point;
+            # the nearest members are the ones the single-valued fields report
+            lo_a, hi_a = (ra.range.min, ra.range.max) if ra.range else (ra.luminance,) * 2
+            lo_b, hi_b = (rb.range.min, rb.range.max) if rb.range else (rb.luminance,) * 2
+            spread = (lo_b - hi_a, hi_b - lo_a)
+            if ra.range is not None:
+                rgb_a, y_a, member_a = _nearest(ra.range, (lo_b + hi_b) / 2 if rb.range is None else rb.luminance)
+            if rb.range is not None:
+                rgb_b, y_b, member_b = _nearest(rb.range, y_a)
+        delta = np.subtract(rgb_b, rgb_a)
         big = int(np.nanargmax(np.abs(delta))) if not np.isnan(delta).all() else 0
-        d_y = rb.luminance - ra.luminance
-        hue = hue_angle_deg(ra.mean_rgb, rb.mean_rgb)
+        d_y = y_b - y_a
+        hue = hue_angle_deg(rgb_a, rgb_b)
         verdict: Verdict
-        if np.isnan(delta).any():
+        undetermined_by = None
+        if np.isnan(delta).any() or (spread is not None and np.isnan(spread).any()):
             verdict = "undefined"
+        elif spread is not None:
+            if spread[0] > tolerance:
+                verdict = "blown out"
+            elif spread[1] < -tolerance:
+                verdict = "too dark"
+            else:  # some member lands within the tolerance of the other side
+                verdict = "undetermined"
+                undetermined_by = (ra.range or rb.range).family  # type: ignore[union-attr]
         elif d_y > tolerance:
             verdict = "blown out"
         elif d_y < -tolerance:
@@ -602,12 +690,28 @@ def compare(
             verdict = "matches"
         out.append(WallComparison(
             wall=name, reference=ra.engine, engine=rb.engine,
-            reference_luminance=ra.luminance, luminance=rb.luminance, delta_luminance=d_y,
-            delta_max_channel=rb.max_channel - ra.max_channel,
+            reference_luminance=y_a, luminance=y_b, delta_luminance=d_y,
+            delta_max_channel=float(np.max(rgb_b) - np.max(rgb_a)),
             largest_channel_delta=float(delta[big]), largest_delta_channel="RGB"[big],  # type: ignore[arg-type]
             hue_shift_deg=hue, verdict=verdict,
+            reference_rgb=_rgb(rgb_a), rgb=_rgb(rgb_b), reference_member=member_a, member=member_b,
+            delta_luminance_range=None if spread is None else (float(spread[0]), float(spread[1])),
+            undetermined_by=undetermined_by,
         ))
     return tuple(out)
+
+
+def _side(b: WallBrightness) -> tuple[RGB, float, str | None]:
+    return b.mean_rgb, b.luminance, None
+
+
+def _nearest(r: WallRange, y: float) -> tuple[RGB, float, str]:
+    """The family member whose Y is nearest ``y`` (the first of equals, in member order)."""
+    ys = np.asarray(r.member_luminance, dtype=np.float64)
+    if np.isnan(ys).all():
+        return r.min_rgb, r.min, r.min_member
+    m = int(np.nanargmin(np.abs(ys - y))) if np.isfinite(y) else 0
+    return r.member_rgb[m], float(ys[m]), r.members[m]
 
 
 # ----------------------------------------------------------------------------- explain
@@ -644,6 +748,17 @@ class VertexExplanation(Model):
     """Channels where ambient + sun + lights passes 1 and the final clamp cuts it."""
 
 
+class FamilyMember(Model):
+    """One member of a light-set family (D-2) on one wall: its set and the wall under it."""
+
+    member: str
+    source: str
+    lights: tuple[LightRef, ...]
+    """The lights of its set, in summation order (a light entered twice listed once)."""
+    rgb: RGB
+    luminance: float
+
+
 class WallExplanation(Model):
     wall: str
     engine: str
@@ -651,6 +766,10 @@ class WallExplanation(Model):
     vertices: tuple[VertexExplanation, ...]
     vertices_light_sum_cut: int
     vertices_final_cut: int
+    light_set: str | None = None
+    """The set the vertices are explained under (acdream: "own:pool", a D-2 member, …)."""
+    family: tuple[FamilyMember, ...] = ()
+    """Every member of the light-set family on this wall (D-2 unpinned), else empty."""
 
 
 def _rgb(x: ArrayLike) -> RGB:
@@ -698,6 +817,7 @@ def explain(wall: Wall, result: EngineResult, refs: Sequence[LightRef] | None = 
         ))
     return WallExplanation(
         wall=wall.name, engine=result.engine, leak_source=result.leak_source, vertices=tuple(vertices),
+        light_set=result.light_set_name,
         vertices_light_sum_cut=sum(any(x.light_sum_cut) for x in vertices),
         vertices_final_cut=sum(any(x.final_cut) for x in vertices),
     )
@@ -826,9 +946,32 @@ class FrameEvaluation:
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise EvaluateError(f"no wall {name!r} in frame {self.frame.index}{hint}")
 
-    def explain(self, wall: str, engine: str) -> WallExplanation:
+    def explain(self, wall: str, engine: str, member: str | None = None) -> WallExplanation:
+        """One wall under one engine. Where the engine's light set is a family (D-2), every
+        member is listed with the wall's colour under it, and the vertices are explained
+        under ``member`` (default: the member at the top of the wall's range)."""
+        import dataclasses
+
         cell, w = self.find_wall(wall)
-        return explain(w, cell._result(engine), self.lights.refs)
+        result = cell._result(engine)
+        if result.family is None:
+            return explain(w, result, self.lights.refs)
+        family = result.family
+        brightness = next(b for b in cell.brightness[engine] if b.wall == w.name)
+        chosen = member or (brightness.range.max_member if brightness.range else family.members[0])
+        family.index(chosen)  # a ChoiceError naming the members
+        pinned = get_engine(engine)(cell.vertices, self.lights.lights, self.environment,
+                                    dataclasses.replace(self.options, leak=chosen))
+        members = tuple(
+            FamilyMember(
+                member=name, source=family.sources[m],
+                lights=tuple(self.lights.refs[r] for r in family.rows(m)),
+                rgb=brightness.range.member_rgb[m] if brightness.range else (math.nan,) * 3,
+                luminance=brightness.range.member_luminance[m] if brightness.range else math.nan,
+            )
+            for m, name in enumerate(family.members)
+        )
+        return explain(w, pinned, self.lights.refs).model_copy(update={"family": members})
 
     def ground_truth(self) -> tuple[GroundTruth, ...]:
         """Each cell's retail bake bytes against its captured vertex colours."""
@@ -936,13 +1079,28 @@ def evaluate_frame(
                     message=f"{label} under {name}: {res.ignored_lights.size} spot light(s) add 0 "
                             "(the hardware spot form is not modelled)",
                 ))
-            if res.leak_source is not None and name not in leak_said:
+            if name not in leak_said and (res.family is not None or res.light_set_name not in (None, "own:pool", "own:sphere8")):
                 leak_said.add(name)
+                if res.family is not None:
+                    message = (f"{name}: D-2 evaluated over {len(res.family.members)} light sets"
+                               f" ({', '.join(family_summary(res.family.members))}); each wall reports its range")
+                    for n in res.family.notes:
+                        diagnostics.append(Diagnostic(line=frame.line, severity="info", code="d2-member-left-out",
+                                                      message=f"{name}: {n}"))
+                else:
+                    message = f"{name}: the light set is {res.light_set_name}: {res.leak_source}"
                 diagnostics.append(Diagnostic(line=frame.line, severity="info", code="d2-leaked-set",
-                                              message=f"{name}: D-2's leaked set is taken from {res.leak_source}"))
+                                              message=message))
         brightness = {name: cell_brightness(geometry, res) for name, res in results.items()}
         cells.append(CellEvaluation(cell, geometry, vertices, results, brightness))
     return FrameEvaluation(frame, chosen, options, conversion, env, tuple(cells), tuple(diagnostics))
+
+
+def family_summary(members: Sequence[str]) -> list[str]:
+    """Member names with the ``object:…`` ones folded into one count."""
+    objects = sum(m.startswith("object:") for m in members)
+    named = [m for m in members if not m.startswith("object:")]
+    return named + ([f"{objects} × object"] if objects else [])
 
 
 def lights_frame(capture: Capture, index: int | None = None) -> Frame:
@@ -995,19 +1153,34 @@ def scene_frame(
     return frame.model_copy(update={"cells": list(cells.values())}), tuple(notes)
 
 
-def _reaching(result: EngineResult, vertices: NDArray[np.int64]) -> set[int]:
+def _reaching(contributions: NDArray[np.float64], vertices: NDArray[np.int64]) -> set[int]:
     """Rows of the lights that add something at any of these vertices."""
-    terms = result.contributions[vertices]
+    terms = np.nan_to_num(contributions[vertices])
     return {int(r) for r in np.flatnonzero(np.abs(terms).sum(axis=(0, 2)) > 0)}
 
 
+def member_view(result: EngineResult, member: str | None) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """(contributions, lit) of one member of the result's family (the result's own arrays
+    when ``member`` is None or it has no family)."""
+    if member is None or result.family is None:
+        return result.contributions, result.lit
+    m = result.family.index(member)
+    return result.family.contributions(m), result.family.lit[m]
+
+
 def difference_causes(
-    evaluation: FrameEvaluation, wall: str, a: str, b: str
+    evaluation: FrameEvaluation, wall: str, a: str, b: str, comparison: WallComparison | None = None
 ) -> tuple[str, ...]:
     """Why engine b's wall differs from engine a's, in the terms of the models: the lights
-    one sums and the other does not, and where b's clamps leave light above 1."""
+    one sums and the other does not, and where b's clamps leave light above 1. Where a
+    side's set is a family, the members the comparison reports are the ones explained,
+    and an undetermined wall says what range the family spans."""
     cell, w = evaluation.find_wall(wall)
     ra, rb = cell._result(a), cell._result(b)
+    member_a = comparison.reference_member if comparison else None
+    member_b = comparison.member if comparison else None
+    contrib_a, _ = member_view(ra, member_a)
+    contrib_b, lit_b = member_view(rb, member_b)
     vertices = w.vertex_indices
     refs = evaluation.lights.refs
 
@@ -1016,22 +1189,33 @@ def difference_causes(
         return ", ".join(shown[:6]) + (f" and {len(shown) - 6} more" if len(shown) > 6 else "")
 
     causes = []
-    only_a = _reaching(ra, vertices) - _reaching(rb, vertices)
-    only_b = _reaching(rb, vertices) - _reaching(ra, vertices)
+    if comparison is not None and comparison.verdict == "undetermined":
+        family = cell.brightness[b if rb.family is not None else a]
+        wb = next(x for x in family if x.wall == wall)
+        if wb.range is not None:
+            causes.append(
+                f"{wb.range.family} range: {wb.range.min_member} … {wb.range.max_member}"
+                f" ({len(wb.range.members)} light sets)"
+            )
+        return tuple(causes)
+    only_a = _reaching(contrib_a, vertices) - _reaching(contrib_b, vertices)
+    only_b = _reaching(contrib_b, vertices) - _reaching(contrib_a, vertices)
+    if member_b is not None:
+        causes.append(f"nearest {rb.family.bug if rb.family else 'D-2'} set: {member_b}")
     if only_a:
         causes.append(f"misses {names(only_a)}")
     if only_b:
         causes.append(f"adds {names(only_b)}")
     # b's clamps are the ones a diff asks about: a fragment clamp that only cuts after
     # interpolation lets a vertex above 1 pull its whole triangle up (§8).
-    if rb.fragment_clamp and rb.lit is not None:
-        over = (rb.lit[vertices] > 1.0).any(axis=1)
+    if rb.fragment_clamp and lit_b is not None:
+        over = (lit_b[vertices] > 1.0).any(axis=1)
         if over.any():
             bug = " (D-1: light sum unclamped)" if rb.light_sum_cap is None else ""
             causes.append(
                 f"lit > 1 at {int(over.sum())}/{len(vertices)} vertices, clamped after"
                 f" interpolation{bug}"
             )
-    if not causes:
+    if len(causes) == (member_b is not None):
         causes.append("same lights; terms differ (normalised normals, m, ambient byte)")
     return tuple(causes)

@@ -264,7 +264,8 @@ def cell_lights(split: LightSplit, origin: FloatArray, rotation: FloatArray) -> 
 
 def _subset(lights: LightArrays, rows: IntArray) -> LightArrays:
     return LightArrays(lights.position[rows], lights.color[rows], lights.intensity[rows], lights.falloff[rows],
-                       lights.type[rows], lights.heading[rows], lights.is_dynamic[rows], lights.index[rows])
+                       lights.type[rows], lights.heading[rows], lights.is_dynamic[rows], lights.index[rows],
+                       lights.cone[rows])
 
 
 # ----------------------------------------------------------------------------- kernels

@@ -226,6 +226,7 @@ def diagnostic_line(source: str, d: Diagnostic) -> str:
 
 VERDICT_STYLE = {
     "matches": "green",
+    "undetermined": "yellow",
     "blown out": "bold red",
     "too dark": "bold blue",
     "hue shifted": "magenta",
@@ -243,7 +244,17 @@ def steps(delta: float) -> Text:
 
 
 def brightness_cell(b) -> Text:
-    """A wall's mean colour as a swatch and its luminance."""
+    """A wall's mean colour as a swatch and its luminance; over a light-set family (D-2),
+    the two ends of its range."""
+    if b.range is not None:
+        out = swatch(b.range.min_rgb, with_numbers=False)
+        out.append(" ")
+        out.append_text(fixed(b.range.min, 3))
+        out.append("…", style="dim")
+        out.append_text(swatch(b.range.max_rgb, with_numbers=False))
+        out.append(" ")
+        out.append_text(fixed(b.range.max, 3))
+        return out
     out = swatch(b.mean_rgb, with_numbers=False)
     out.append(" ")
     out.append_text(fixed(b.luminance, 3))
@@ -305,6 +316,11 @@ def ground_truth_table(truths) -> Table:
     return table
 
 
+def verdict_text(c) -> str:
+    """The verdict as a person reads it: an open one names what leaves it open."""
+    return f"{c.verdict} ({c.undetermined_by})" if c.undetermined_by else c.verdict
+
+
 def diff_table(rows, causes: dict[str, tuple[str, ...]], a: str, b: str, source: str,
                tolerance: float) -> Table:
     """`rows`: (comparison, brightness under a, brightness under b) for each wall."""
@@ -329,7 +345,7 @@ def diff_table(rows, causes: dict[str, tuple[str, ...]], a: str, b: str, source:
             steps(c.delta_luminance),
             steps(c.delta_max_channel),
             fixed(c.hue_shift_deg, 1),
-            Text(c.verdict, style=VERDICT_STYLE[c.verdict]),
+            Text(verdict_text(c), style=VERDICT_STYLE[c.verdict]),
             "" if c.verdict == "matches" else "; ".join(causes.get(c.wall, ())),
         )
     table.caption = (
@@ -345,11 +361,17 @@ def diff_summary(comparisons, a: str, b: str) -> Text:
     counts: dict[str, int] = {}
     for c in comparisons:
         counts[c.verdict] = counts.get(c.verdict, 0) + 1
-    differ = len(comparisons) - counts.get("matches", 0)
+    open_ = counts.get("undetermined", 0)
+    differ = len(comparisons) - counts.get("matches", 0) - open_
     out = Text()
     out.append(f"{differ} of {len(comparisons)} walls differ", style="bold red" if differ else "bold green")
-    parts = [f"{n} {v}" for v, n in sorted(counts.items())]
-    out.append(f" ({', '.join(parts)}) — {b} against {a}")
+    parts = [f"{n} {v}" for v, n in sorted(counts.items()) if v != "undetermined"]
+    out.append(f" ({', '.join(parts)})" if parts else "")
+    if open_:
+        family = next(c.undetermined_by for c in comparisons if c.verdict == "undetermined")
+        out.append(f"; {open_} undetermined ({family}): the capture cannot tell which light set acdream read",
+                   style="yellow")
+    out.append(f" — {b} against {a}")
     return out
 
 
@@ -372,8 +394,12 @@ def explain_view(expl, refs_label) -> Group:
              f" {expl.vertices_light_sum_cut}, the final clamp at {expl.vertices_final_cut}",
              style="bold"),
     ]
-    if expl.leak_source:
-        items.append(Text(f"light set leaked from {expl.leak_source} (D-2)", style="yellow"))
+    if expl.family:
+        items.append(family_table(expl, refs_label))
+        items.append(Text(f"vertices under {expl.light_set}: {expl.leak_source} (pick another with --leak)",
+                          style="yellow"))
+    elif expl.leak_source:
+        items.append(Text(f"light set {expl.light_set}: {expl.leak_source}", style="yellow"))
     table = Table(header_style="bold", show_lines=False)
     table.add_column("step", no_wrap=True)
     for v in expl.vertices:
@@ -413,6 +439,31 @@ def explain_view(expl, refs_label) -> Group:
     table.caption_justify = "left"
     items.append(table)
     return Group(*items)
+
+
+def family_table(expl, refs_label) -> Table:
+    """Every light set of the family (D-2) and the wall under each, darkest first."""
+    table = Table(
+        title=f"{expl.wall} under each light set acdream may read (D-2: undetermined by the capture)",
+        title_justify="left", header_style="bold",
+    )
+    table.add_column("light set", overflow="fold", ratio=1)
+    table.add_column("wall", no_wrap=True)
+    table.add_column("its lights", overflow="fold", ratio=1)
+    groups: dict[tuple, list] = {}
+    for m in expl.family:  # members with the same set and the same result share a row
+        groups.setdefault((m.lights, m.luminance), []).append(m)
+    order = sorted(groups.values(), key=lambda g: (not math.isfinite(g[0].luminance), g[0].luminance))
+    for group in order:
+        m = group[0]
+        cell = swatch(m.rgb, with_numbers=False)
+        cell.append(" ")
+        cell.append_text(fixed(m.luminance, 3))
+        names = [refs_label(ref).split(" ")[0] for ref in m.lights]
+        shown = ", ".join(dict.fromkeys(names)) or "none"
+        label = ", ".join(x.member for x in group)
+        table.add_row(label, cell, shown, style="bold" if any(x.member == expl.light_set for x in group) else "")
+    return table
 
 
 def note(text: str, style: str = "") -> Text:

@@ -59,14 +59,40 @@ def test_eval_table_shows_every_engine():
 
 
 def test_diff_exits_1_when_walls_differ_and_says_why():
-    result = run("diff", HALL)
+    result = run("diff", "--fix-d2", HALL)
     assert result.exit_code == EXIT_FINDINGS
     assert "walls differ" in result.stdout
-    doc = json.loads(run("diff", "--json", HALL).stdout)
+    doc = json.loads(run("diff", "--json", "--fix-d2", HALL).stdout)
     differ = [w for w in doc["walls"] if w["verdict"] != "matches"]
     assert doc["summary"]["differ"] == len(differ) > 0
     assert all(w["why"] for w in differ)
-    assert doc["leaked_set"] and "viewer light" in doc["leaked_set"]
+    assert doc["leaked_set"] is None and all("range" not in w for w in doc["walls"])
+
+
+def test_an_undetermined_wall_neither_fails_nor_silently_passes_the_gate():
+    # acdream before Fix D on the hall: D-2's family spans retail's Y on every wall (its
+    # "empty" member is ambient only, 0.2, below every retail wall; bright members pass it)
+    result = run("diff", HALL)
+    doc = json.loads(run("diff", "--json", HALL).stdout)
+    open_ = [w for w in doc["walls"] if w["verdict"] == "undetermined"]
+    assert doc["summary"] == {"walls": 24, "differ": 0, "undetermined": len(open_)} and open_
+    tolerance = doc["tolerance"]
+    for w in open_:
+        r = w["range"]
+        assert r["min"] - tolerance <= w["a_luminance"] <= r["max"] + tolerance
+        assert w["undetermined_by"] == "D-2" and r["min_member"] and r["max_member"]
+        assert r["min"] <= w["b_luminance"] <= r["max"]
+    assert result.exit_code == EXIT_OK  # no wall differs under every member ...
+    assert f"{len(open_)} undetermined (D-2)" in flat(result.stdout)  # ... and the summary says so
+
+
+def test_diff_leak_pins_one_member_and_lists_the_members_when_wrong():
+    pinned = json.loads(run("diff", "--json", "--leak", "empty", HALL).stdout)
+    assert pinned["summary"]["undetermined"] == 0 and all("range" not in w for w in pinned["walls"])
+    # ambient only: every wall is 0.2 grey, darker than retail wherever a light reaches it
+    assert {round(w["b_luminance"], 6) for w in pinned["walls"]} == {0.2}
+    bad = run("diff", "--leak", "object:S99", HALL)
+    assert bad.exit_code == EXIT_USAGE and "object:S37" in flat(bad.stderr)
 
 
 def test_diff_of_an_engine_with_itself_matches_everywhere():
@@ -87,6 +113,18 @@ def test_fix_switches_change_the_acdream_result():
     own_set = json.loads(run("diff", "--json", "--b", "acdream", "--fix-d2", HALL).stdout)
     assert base["walls"] != own_set["walls"]
     assert own_set["leaked_set"] is None
+    # D-1 alone: acdream with D-2 fixed and D-1 fixed is acdream-fixd (D-3 and D-4 are
+    # fixed by default on the hall: the wrap is kept, and the capture's sun is invalid)
+    fixd = json.loads(run("diff", "--json", "--b", "acdream-fixd", HALL).stdout)
+    both = json.loads(run("diff", "--json", "--b", "acdream", "--fix-d2", "--fix-d1", HALL).stdout)
+    assert [w["b_rgb"] for w in both["walls"]] == [w["b_rgb"] for w in fixd["walls"]]
+    # the hall's walls are each reached by at most 8 lights: the design note's 8 by the
+    # cell's sphere light them as the whole pool does (tests/test_engines.py tells them apart)
+    sphere = json.loads(run("diff", "--json", "--b", "acdream-fixd", "--fixd-set", "sphere8", HALL).stdout)
+    assert [w["b_rgb"] for w in sphere["walls"]] == [w["b_rgb"] for w in fixd["walls"]]
+    assert run("diff", "--fixd-set", "sphere9", HALL).exit_code == EXIT_USAGE
+    d3 = json.loads(run("diff", "--json", "--b", "acdream-fixd", "--no-fix-d3", HALL).stdout)
+    assert [w["b_rgb"] for w in d3["walls"]] != [w["b_rgb"] for w in fixd["walls"]]
 
 
 def test_explain_shows_the_clamps():
@@ -94,6 +132,7 @@ def test_explain_shows_the_clamps():
     assert result.exit_code == EXIT_OK, result.output
     assert "Σ lights" in result.stdout and "no cap (D-1)" in result.stdout
     assert "the final clamp at 1" in result.stdout
+    assert "each light set acdream may read" in flat(result.stdout) and "viewer-x8" in result.stdout
     retail = run("explain", HALL, "--wall", "c0100/w5", "--engine", "retail").stdout
     assert "after its cap" in retail and "trunc(255·E)" in retail
     doc = json.loads(run("explain", "--json", HALL, "--wall", "c0100/w5").stdout)

@@ -305,49 +305,62 @@ def test_acdream_fixd_with_d1_switched_off_is_acdream_with_d2_fixed():
 
 
 # D-2: the viewer light (dynamic, white, 2.25, F = 10) is at (100, 0, 0); a torch at (0, 0, 2)
-# (R1's light). Selection at the viewer light, radius 0: the torch is 100 m away (> 2.6): not a
-# candidate; the viewer light (distance 0 < 15) is, but it is 100 m from the vertex (> 15): 0.
-# So acdream shows only A = 0.2. The cell's own sphere (one vertex: centre 0, radius 0) picks
-# the torch: lit = 0.2 + 0.0576923·c.
+# (R1's light). The pool is [viewer, torch]. The torch's term at the vertex (N = +z, d = 2,
+# w = (1 + 2)/1.5 = 2, a = 2/8, s = 0.25·(1 − 2/2.6)·I(1) = 0.0576923): lit = 0.2 + 0.0576923·c.
+# The viewer light is 100 m from the vertex (> 15 m): it adds 0 wherever it is summed.
 VIEWER = LightArrays.of([[100.0, 0.0, 0.0]], (1.0, 1.0, 1.0), 2.25, 10.0, is_dynamic=True)
 D2_LIGHTS = static((0.0, 0.0, 2.0)).concat(VIEWER)
 R1_LIT = [0.2576923, 0.2288462, 0.2144231]
 
 
-def test_acdream_d2_reads_the_viewer_lights_set():
+def test_acdream_d2_is_a_family_of_light_sets():
     out = run("acdream", one_vertex(), D2_LIGHTS, GREY)
-    np.testing.assert_allclose(out.lit[0], [0.2, 0.2, 0.2], atol=EXACT)
-    np.testing.assert_array_equal(out.light_set, [1])
-    np.testing.assert_array_equal(out.leak_point, [100.0, 0.0, 0.0])
-    assert "viewer light" in out.leak_source and "dynamic #0" in out.leak_source
+    family = out.family
+    # the cell (one vertex: centre 0, radius 0) and the torch's object (centre (0,0,2),
+    # radius 0.4) select the torch; empty, viewer-x8 and the player (at (100,0,-1.1)) do not
+    assert family.members == ("empty", "viewer-x8", "player", "cell", "object:S0")
+    lit = {m: family.lit[i, 0] for i, m in enumerate(family.members)}
+    for m in ("empty", "viewer-x8", "player"):
+        np.testing.assert_allclose(lit[m], [0.2] * 3, atol=EXACT)
+    for m in ("cell", "object:S0"):
+        np.testing.assert_allclose(lit[m], R1_LIT, atol=TIGHT)
+    # viewer-x8 holds the viewer light (row 1) eight times
+    assert family.counts[1, 1] == 8 and family.counts[1, 0] == 0
+    # the arrays of the result show the first member
+    np.testing.assert_allclose(out.lit[0], [0.2] * 3, atol=EXACT)
+    assert out.light_set_name == "empty"
 
 
-def test_acdream_fixd_selects_the_cells_own_set():
+def test_acdream_fixd_binds_the_whole_pool():
     out = run("acdream-fixd", one_vertex(), D2_LIGHTS, GREY)
     np.testing.assert_allclose(out.lit[0], R1_LIT, atol=TIGHT)
-    np.testing.assert_array_equal(out.light_set, [0])
-    assert out.leak_source is None and out.leak_point is None
+    np.testing.assert_array_equal(out.light_set, [1, 0])  # pool order: viewer first
+    assert out.family is None and out.light_set_name == "own:pool"
 
 
 def test_acdream_d2_fix_alone_and_d2_bug_alone():
     fixed = run("acdream", one_vertex(), D2_LIGHTS, GREY, Options(fix_d2=True))
     np.testing.assert_allclose(fixed.lit[0], R1_LIT, atol=TIGHT)
+    assert fixed.family is None
     leaked = run("acdream-fixd", one_vertex(), D2_LIGHTS, GREY, Options(fix_d2=False))
-    np.testing.assert_allclose(leaked.lit[0], [0.2] * 3, atol=EXACT)
-    assert leaked.leak_source is not None
+    assert leaked.family is not None and "empty" in leaked.family.members
 
 
-def test_acdream_leak_point_named_by_the_caller():
-    # From (0, 0, 1) the torch is 1 m away (< 2.6), the viewer light 100 m (> 15).
+def test_acdream_leak_point_adds_a_member_and_leak_pins_one():
+    # From (0, 0, 1), radius 0: the torch is 1 m away (< 2.6), the viewer light 100 m (> 15).
     out = run("acdream", one_vertex(), D2_LIGHTS, GREY, Options(leak_point=(0.0, 0.0, 1.0)))
-    np.testing.assert_allclose(out.lit[0], R1_LIT, atol=TIGHT)
-    assert "caller" in out.leak_source
+    assert out.family.members[-1] == "point"
+    np.testing.assert_allclose(out.family.lit[-1, 0], R1_LIT, atol=TIGHT)
+    pinned = run("acdream", one_vertex(), D2_LIGHTS, GREY, Options(leak_point=(0.0, 0.0, 1.0), leak="point"))
+    assert pinned.family is None and pinned.light_set_name == "point"
+    np.testing.assert_allclose(pinned.lit[0], R1_LIT, atol=TIGHT)
+    assert "caller" in pinned.leak_source
 
 
-def test_acdream_without_a_viewer_light_the_leaked_set_is_empty():
+def test_acdream_without_a_viewer_light_viewer_members_are_left_out():
     out = run("acdream", one_vertex(), static((0.0, 0.0, 2.0)), GREY)
-    np.testing.assert_allclose(out.lit[0], [0.2] * 3, atol=EXACT)
-    assert out.light_set.size == 0 and "empty" in out.leak_source
+    assert out.family.members == ("empty", "cell", "object:S0")
+    assert any("viewer" in n for n in out.family.notes)
 
 
 def test_viewer_light_is_the_white_2_25_dynamic_light_not_the_portal():
@@ -355,17 +368,22 @@ def test_viewer_light_is_the_white_2_25_dynamic_light_not_the_portal():
     lights = static((0.0, 0.0, 2.0)).concat(portal).concat(VIEWER)
     assert find_viewer_light(lights, "white-2.25") == 2
     assert find_viewer_light(lights, "first-dynamic") == 1
-    out = run("acdream", one_vertex(), lights, GREY, Options(viewer_light="first-dynamic"))
-    np.testing.assert_array_equal(out.leak_point, [5.0, 0.0, 0.0])
+    out = run("acdream", one_vertex(), lights, GREY, Options(viewer_light="first-dynamic", leak="viewer-x8"))
+    np.testing.assert_array_equal(out.light_set, [1])  # the portal stands for the viewer light
 
 
-def test_acdream_adds_the_sun_when_valid():
+def test_acdream_d4_adds_the_sun_when_valid():
     # sunlight (0, 0, 0.5): strength 0.5; colour (1, 0.8, 0.6); N = +z -> (0.5, 0.4, 0.3); A = 0.2
     env = Environment(ambient=[0.2] * 3, sunlight_color=[1.0, 0.8, 0.6], sunlight=[0.0, 0.0, 0.5], sunlight_valid=True)
-    out = run("acdream-fixd", one_vertex(), LightArrays.empty(), env)
+    out = run("acdream", one_vertex(), LightArrays.empty(), env, Options(leak="empty"))
     np.testing.assert_allclose(out.lit[0], [0.7, 0.6, 0.5], atol=EXACT)
     invalid = Environment(ambient=[0.2] * 3, sunlight_color=[1.0, 0.8, 0.6], sunlight=[0.0, 0.0, 0.5])
-    np.testing.assert_allclose(run("acdream-fixd", one_vertex(), LightArrays.empty(), invalid).lit[0], [0.2] * 3)
+    np.testing.assert_allclose(run("acdream", one_vertex(), LightArrays.empty(), invalid, Options(leak="empty")).lit[0], [0.2] * 3)
+    # Fix D (ENVCELL mode) takes no sun, valid or not; --no-fix-d4 puts it back
+    np.testing.assert_allclose(run("acdream-fixd", one_vertex(), LightArrays.empty(), env).lit[0], [0.2] * 3)
+    np.testing.assert_allclose(
+        run("acdream-fixd", one_vertex(), LightArrays.empty(), env, Options(fix_d4=False)).lit[0], [0.7, 0.6, 0.5],
+        atol=EXACT)
 
 
 # ----------------------------------------------------------------------------- hand cases: d3d-naive
@@ -393,11 +411,12 @@ def test_selection_keeps_the_eight_nearest_candidates():
     np.testing.assert_array_equal(select_for_object(lights, np.zeros(3), 0.0), np.arange(9, 1, -1))
 
 
-def test_selection_ties_static_before_dynamic_then_index():
-    pos = np.tile([1.0, 0.0, 0.0], (4, 1))
-    lights = LightArrays.of(pos, C, 1.0, 4.0, is_dynamic=[True, False, True, False], index=[0, 5, 1, 2])
-    # static first (rows 3 = index 2, then 1 = index 5), then dynamic (row 0 = index 0, row 2)
-    np.testing.assert_array_equal(select_for_object(lights, np.zeros(3), 0.0), [3, 1, 0, 2])
+def test_selection_ties_keep_pool_order():
+    # §5: ties in pool order (the order given): a later light replaces the 8th only when
+    # strictly nearer. Ten lights at the same distance: the first 8 given are kept.
+    pos = np.tile([1.0, 0.0, 0.0], (10, 1))
+    lights = LightArrays.of(pos, C, 1.0, 4.0, is_dynamic=[True, False] * 5)
+    np.testing.assert_array_equal(select_for_object(lights, np.zeros(3), 0.0), np.arange(8))
 
 
 def test_selection_candidate_gate_is_strict_and_uses_each_lists_reach():
@@ -678,20 +697,23 @@ def test_invariant_monotone_in_intensity(name, scene, which, extra):
     options = Options(viewer_light="first-dynamic")
     a, b = run(name, vertices, lights, env, options), run(name, vertices, more, env, options)
     assert (b.color >= a.color - 1e-12).all()
+    if a.family is not None:  # every member of D-2's family, not only the one shown
+        assert a.family.members == b.family.members
+        assert (np.nan_to_num(b.family.lit) >= np.nan_to_num(a.family.lit) - 1e-12).all()
 
 
 def test_brightening_the_viewer_light_hides_it_from_the_white_2_25_rule():
     # Found by the monotonicity invariant: at I = 3.25 the viewer light is no longer
-    # recognised, the leaked set becomes empty and a vertex lit by it goes dark. This is
-    # the rule's documented behaviour, not a bug in the light terms.
+    # recognised, so the family loses the members built on it (viewer-x8, player) and the
+    # light becomes an ordinary dynamic light of the pool. The rule's documented behaviour.
     vertices = one_vertex(position=(0.0, 0.0, -1.0))
     viewer = LightArrays.of([[0.0, 0.0, 0.0]], (1, 1, 1), 2.25, 10.0, is_dynamic=True)
     brighter = LightArrays.of([[0.0, 0.0, 0.0]], (1, 1, 1), 3.25, 10.0, is_dynamic=True)
-    # d = 1, N̂·L̂ = 1: 2.25/1 -> saturated
-    np.testing.assert_array_equal(run("acdream", vertices, viewer).color[0], 1.0)
+    # d = 1, N̂·L̂ = 1: 8 × 2.25/1 -> saturated
+    np.testing.assert_array_equal(run("acdream", vertices, viewer, options=Options(leak="viewer-x8")).color[0], 1.0)
     hidden = run("acdream", vertices, brighter)
-    np.testing.assert_array_equal(hidden.color[0], 0.0)
-    assert "empty" in hidden.leak_source
+    assert "viewer-x8" not in hidden.family.members and "object:D0" in hidden.family.members
+    assert any("viewer" in n for n in hidden.family.notes)
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -730,20 +752,12 @@ def test_invariant_rigid_motion_of_cell_and_lights(name, scene, point_scene, q, 
     np.testing.assert_allclose(a.color, b.color, atol=1e-9)
 
 
-def test_fixd_directional_light_selection_turns_with_the_cells_box():
-    # Found by the rigid-motion invariant. A directional light has no range but is selected
-    # by its position (§5), and the cell's sphere is its AABB's (§6), which does not turn
-    # with the cell. Vertices (0,0,0), (1,0,0), (0,1,0): box [0,1]², centre (0.5,0.5,0),
-    # radius √2/2 = 0.7071. Light at (-2,-2,0), F = 2 (reach 2.6):
-    # |L - c| = √2·2.5 = 3.5355 >= 2.6 + 0.7071 = 3.3071: not selected -> black.
+def test_directional_lights_are_not_in_acdreams_pool():
+    # §5: the pool holds the viewer light, other dynamic lights and static lights;
+    # directional lights are not in it, so neither acdream engine sums one (retail's bake
+    # does: c·I·(N·dir)⁺).
     verts = VertexArrays([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0]], [[0.0, 0, 1]] * 3)
     light = LightArrays.of([[-2.0, -2.0, 0.0]], (1, 1, 1), 1.0, 2.0, type=1, heading=(0.0, 0.0, 1.0))
     np.testing.assert_array_equal(run("acdream-fixd", verts, light).color, 0.0)
-    # Turned 45° about z: vertices 0, (0.7071,0.7071,0), (-0.7071,0.7071,0): box centre
-    # (0,0.3536,0), radius √(1.4142² + 0.7071²)/2 = 0.7906; that centre is (0.25,0.25,0) in
-    # the old frame, so |L - c| = √2·2.25 = 3.182 < 2.6 + 0.7906 = 3.3906: selected, and
-    # N̂·h = 1 -> every vertex lit 1.
-    rot = quaternion_matrix(math.cos(math.pi / 8), 0.0, 0.0, math.sin(math.pi / 8))
-    turned = VertexArrays(verts.positions @ rot.T, verts.normals @ rot.T)
-    out = run("acdream-fixd", turned, light.moved(rot, (0.0, 0.0, 0.0)))
-    np.testing.assert_allclose(out.color, 1.0, atol=1e-12)
+    np.testing.assert_array_equal(run("acdream", verts, light).family.lit, 0.0)
+    np.testing.assert_allclose(run("retail", verts, light, options=Options(quantize=False)).color, 1.0)

@@ -496,7 +496,9 @@ def test_evaluate_frame_end_to_end():
     codes = {d.code for d in ev.diagnostics}
     assert {"light-missing-field", "cell-no-placement", "d2-leaked-set"} <= codes
     leak = [d.message for d in ev.diagnostics if d.code == "d2-leaked-set"]
-    assert len(leak) == 1 and leak[0].startswith("acdream:") and "viewer light" in leak[0]
+    assert len(leak) == 1 and leak[0].startswith("acdream:") and "D-2 evaluated over" in leak[0]
+    assert all(w.range is not None for w in ev.brightness("acdream"))
+    assert all(w.range is None for w in ev.brightness("acdream-fixd"))
     comparison = compare(ev.brightness("retail"), ev.brightness("d3d-naive"))
     assert len(comparison) == 6
     assert any(c.verdict == "blown out" for c in comparison)  # the wrong oracle whitens walls

@@ -29,6 +29,7 @@ from .base import (
     EngineResult,
     Environment,
     LightArrays,
+    LightSetFamily,
     Options,
     RigidTransform,
     VertexArrays,
@@ -64,7 +65,10 @@ class Engine:
         return self.function(vertices, lights, env, options)
 
 
-_ACDREAM_OPTIONS = frozenset({"ambient_byte", "fix_d1", "fix_d2", "leak_point", "viewer_light"})
+_ACDREAM_OPTIONS = frozenset({
+    "ambient_byte", "fix_d1", "fix_d2", "fix_d3", "fix_d4", "fixd_set", "leak", "leak_point", "viewer_light",
+    "bound_set",
+})
 
 ENGINES: dict[str, Engine] = {
     "retail": Engine(
@@ -74,13 +78,13 @@ ENGINES: dict[str, Engine] = {
     ),
     "acdream": Engine(
         "acdream", acdream,
-        "acdream before Fix D: unclamped light sum (D-1), leaked light set (D-2)",
-        "§5", _ACDREAM_OPTIONS,
+        "acdream before Fix D: unclamped light sum (D-1), another draw's light set (D-2, a family), sun (D-4)",
+        "§5, §6", _ACDREAM_OPTIONS,
     ),
     "acdream-fixd": Engine(
         "acdream-fixd", acdream_fixd,
-        "acdream with Fix D: min(Σp, 1) and the cell's own light set",
-        "§6", _ACDREAM_OPTIONS,
+        "acdream with Fix D as shipped: the whole pool, ENVCELL mode, no sun, min(Σp, 1)",
+        "§5, §6", _ACDREAM_OPTIONS,
     ),
     "d3d-naive": Engine(
         "d3d-naive", d3d_naive,
@@ -115,6 +119,7 @@ __all__ = [
     "EngineResult",
     "Environment",
     "LightArrays",
+    "LightSetFamily",
     "Options",
     "RigidTransform",
     "VertexArrays",

@@ -1,34 +1,75 @@
-"""Engine ``acdream``: acdream's one shader before Fix D, with bugs D-1 and D-2 (§5).
+"""Engine ``acdream``: acdream's EnvCell shell before Fix D, with bugs D-1 to D-4 each
+switchable (§6), on acdream's shader as shipped (§5).
 
 The shared core, ``acdream_lighting``, also serves ``acdream-fixd`` (§6): the two engines
-differ only in their defaults for ``Options.fix_d1`` and ``Options.fix_d2``.
+differ only in their defaults for ``Options.fix_d1`` .. ``fix_d4``.
+
+Pieces, each a pure function:
+
+- ``acdream_pool``: acdream's light pool rebuilt from a retail capture (§5).
+- ``d2_family``: every scenario of the light set D-2 leaks into the shell (§6).
+- ``own_set``: the set the shell binds itself under Fix D (whole pool, or sphere8).
+- ``acdream_lighting``: per-light terms once, then lit for every set at once.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+from aclight.schemas import slot_label
 
 from .base import (
     DEFAULT_OPTIONS,
+    LIGHT_DIRECTIONAL,
+    MAX_LIGHTS,
     VIEWER_LIGHT_COLOR,
     VIEWER_LIGHT_INTENSITY,
     VIEWER_MATCH_TOLERANCE,
+    EngineInputError,
     EngineResult,
     Environment,
     FloatArray,
+    IntArray,
     LightArrays,
+    LightSetFamily,
     Options,
     VertexArrays,
-    ambient_as_byte,
     unit_normals,
     vertex_diagnostics,
 )
-from .terms import bake_terms, bounding_sphere, hardware_terms, select_for_object, sun_term
+from .terms import bake_point, bounding_sphere, cone_gate, hardware_point, light_reach, select_nearest, sun_term
 
 NAME = "acdream"
 
-LEAK_RADIUS = 0.0
-"""§5 model choice: the leaked set is selected for a point, radius 0."""
+POOL_OTHER_DYNAMIC = 7
+"""§5: after the viewer light, at most 7 other dynamic lights enter the pool."""
+
+POOL_STATIC = 40
+"""§5: at most 40 static lights enter the pool."""
+
+OWN_SET_LIMIT = 47
+"""§6: `SelectForCell` binds every pool index, at most 47 (the shell buffer's stride)."""
+
+DYNAMIC_MIN_DISTANCE = 1e-3
+"""§5: acdream divides a dynamic light by max(d, 10⁻³ m)."""
+
+OBJECT_RADIUS_STATIC = 0.4
+OBJECT_RADIUS_DYNAMIC = 1.5
+"""§6, D-2's ``object`` member: the radius acdream gives an object that bears a static
+light (0.4 m) or a dynamic one other than the viewer light (1.5 m)."""
+
+PLAYER_BELOW_VIEWER = 1.1
+PLAYER_RADIUS = 1.0
+"""§6, D-2's ``player`` member: the player's sphere, centred 1.1 m below the viewer light
+(which sits 2 m above the player's feet), radius 1 m."""
+
+EMPTY = -1
+"""An empty light-set entry (§5: skipped)."""
+
+FIXED_MEMBERS = ("empty", "viewer-x8", "player", "cell")
+"""D-2's members that exist in every scene (``object:…`` and ``point`` come on top)."""
 
 
 def find_viewer_light(lights: LightArrays, rule: str) -> int | None:
@@ -38,7 +79,7 @@ def find_viewer_light(lights: LightArrays, rule: str) -> int | None:
     intensity 2.25, each within ``VIEWER_MATCH_TOLERANCE`` (the player's own light in §9;
     the portal and spells are coloured or far brighter). "first-dynamic": dynamic row 0.
     """
-    dynamic = np.flatnonzero(lights.is_dynamic)
+    dynamic = np.flatnonzero(lights.is_dynamic & (lights.type != LIGHT_DIRECTIONAL))
     if rule == "first-dynamic":
         return int(dynamic[0]) if dynamic.size else None
     match = (
@@ -48,24 +89,129 @@ def find_viewer_light(lights: LightArrays, rule: str) -> int | None:
     return int(dynamic[match][0]) if match.any() else None
 
 
-def leaked_set_source(lights: LightArrays, options: Options) -> tuple[FloatArray | None, str]:
-    """The point whose set leaks into the EnvCell shell under D-2, and a sentence saying
-    where it came from (§6: the report must say)."""
-    if options.leak_point is not None:
-        return np.asarray(options.leak_point, dtype=np.float64), (
-            f"the caller's point {options.leak_point} (radius 0)"
-        )
-    row = find_viewer_light(lights, options.viewer_light)
-    if row is None:
-        what = ("no dynamic light" if options.viewer_light == "first-dynamic"
-                else "no dynamic light of colour (1, 1, 1) and intensity 2.25")
-        return None, f"{what} to stand for the viewer light: the leaked set is empty"
-    p = lights.position[row]
-    how = "white, intensity 2.25" if options.viewer_light == "white-2.25" else "the first dynamic light"
-    return p.copy(), (
-        f"the viewer light (dynamic #{int(lights.index[row])}, {how}) at "
-        f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), radius 0"
+@dataclass(frozen=True, eq=False)
+class Pool:
+    """acdream's light pool, rebuilt from a capture (§5, `BuildPointLightSnapshot`).
+
+    rows   : (P,) light rows in pool order: the viewer light (when recognised), the other
+             dynamic lights in capture order (≤ 7), the static lights in capture order (≤ 40);
+             directional lights are not in it. **Model choice** (§5): capture order stands
+             for acdream's nearest-the-player order (retail's static list is already sorted so).
+    viewer : True when pool index 0 is the viewer light.
+    left_out : rows of point/spot lights past the pool's caps.
+    """
+
+    rows: IntArray
+    viewer: bool
+    left_out: IntArray
+
+
+def acdream_pool(lights: LightArrays, viewer_rule: str = "white-2.25") -> Pool:
+    viewer = find_viewer_light(lights, viewer_rule)
+    usable = lights.type != LIGHT_DIRECTIONAL
+    dynamic = [int(r) for r in np.flatnonzero(lights.is_dynamic & usable) if r != viewer]
+    static = [int(r) for r in np.flatnonzero(~lights.is_dynamic & usable)]
+    rows = ([viewer] if viewer is not None else []) + dynamic[:POOL_OTHER_DYNAMIC] + static[:POOL_STATIC]
+    left = dynamic[POOL_OTHER_DYNAMIC:] + static[POOL_STATIC:]
+    return Pool(np.array(rows, dtype=np.int64), viewer is not None, np.array(left, dtype=np.int64))
+
+
+@dataclass(frozen=True)
+class LightSet:
+    """One light set a shell may read: ``entries`` are light rows (−1 empty), in the order
+    the shader sums them; ``source`` says where it comes from."""
+
+    name: str
+    entries: tuple[int, ...]
+    source: str
+
+
+def _select(pool: Pool, lights: LightArrays, centre: np.ndarray, radius: float) -> tuple[int, ...]:
+    picked = select_nearest(lights.position[pool.rows], light_reach(lights)[pool.rows], centre, radius, MAX_LIGHTS)
+    return tuple(int(pool.rows[i]) for i in picked)
+
+
+def _where(p: np.ndarray) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
+
+
+def light_name(lights: LightArrays, row: int) -> str:
+    """S3 / D1: the light's list and slot."""
+    return slot_label("dynamic" if lights.is_dynamic[row] else "static", int(lights.index[row]))
+
+
+def d2_family(
+    pool: Pool, lights: LightArrays, positions: FloatArray, leak_point: tuple[float, ...] | None = None
+) -> tuple[tuple[LightSet, ...], tuple[str, ...]]:
+    """Every set D-2 can leak into the shell (§6), and the members that could not be built.
+
+    empty      8 × −1 (an outdoor object's set): ambient only.
+    viewer-x8  a read past the buffer's end under robust access returns zeros: pool light 0,
+               the viewer light, eight times.
+    player     ``SelectForObject`` at 1.1 m below the viewer light, radius 1 m.
+    cell       ``SelectForObject`` at the cell's bounding sphere (the design note's set).
+    object:X   ``SelectForObject`` at each light-bearing object: centred on light X of the
+               pool other than the viewer light, radius 0.4 m (static) or 1.5 m (dynamic).
+    point      ``SelectForObject`` at the caller's (x, y, z, r), when given.
+    """
+    members: list[LightSet] = [LightSet("empty", (EMPTY,) * MAX_LIGHTS, "an outdoor object's set (8 × −1): ambient only")]
+    notes: list[str] = []
+    if pool.viewer:
+        v = int(pool.rows[0])
+        at = lights.position[v]
+        members.append(LightSet(
+            "viewer-x8", (v,) * MAX_LIGHTS,
+            f"a read past the light-set buffer's end (zeros): the viewer light {light_name(lights, v)} eight times",
+        ))
+        centre = at - np.array([0.0, 0.0, PLAYER_BELOW_VIEWER])
+        members.append(LightSet(
+            "player", _select(pool, lights, centre, PLAYER_RADIUS),
+            f"the player's set: centre {_where(centre)} (1.1 m below the viewer light), radius 1 m",
+        ))
+    else:
+        notes.append("viewer-x8 and player left out: no dynamic light is recognised as the viewer light")
+    centre, radius = bounding_sphere(positions)
+    if np.isfinite(centre).all():
+        members.append(LightSet(
+            "cell", _select(pool, lights, centre, radius),
+            f"the cell's bounding sphere: centre {_where(centre)}, radius {radius:.3f} m",
+        ))
+    else:
+        notes.append("cell left out: no vertex with a finite position")
+    for i, row in enumerate(int(r) for r in pool.rows):
+        if pool.viewer and i == 0:
+            continue
+        r = OBJECT_RADIUS_DYNAMIC if lights.is_dynamic[row] else OBJECT_RADIUS_STATIC
+        name = light_name(lights, row)
+        members.append(LightSet(
+            f"object:{name}", _select(pool, lights, lights.position[row], r),
+            f"the object bearing {name}: centre {_where(lights.position[row])}, radius {r:g} m",
+        ))
+    if leak_point is not None:
+        centre = np.asarray(leak_point[:3], dtype=np.float64)
+        members.append(LightSet(
+            "point", _select(pool, lights, centre, leak_point[3]),
+            f"the caller's point {_where(centre)}, radius {leak_point[3]:g} m",
+        ))
+    return tuple(members), tuple(notes)
+
+
+def own_set(pool: Pool, lights: LightArrays, positions: FloatArray, which: str) -> LightSet:
+    """The set the shell binds itself under Fix D-2 (§6): "pool", every pool light (≤ 47);
+    "sphere8", ``SelectForObject`` at the cell's bounding sphere (≤ 8)."""
+    if which == "pool":
+        rows = tuple(int(r) for r in pool.rows[:OWN_SET_LIMIT])
+        return LightSet("own:pool", rows, f"the cell's own set: the whole pool ({len(rows)} lights)")
+    centre, radius = bounding_sphere(positions)
+    return LightSet(
+        "own:sphere8", _select(pool, lights, centre, radius) if np.isfinite(centre).all() else (),
+        f"the cell's own set: its bounding sphere, centre {_where(centre)}, radius {radius:.3f} m (≤ 8)",
     )
+
+
+def _fix(options: Options, n: int, default: bool) -> bool:
+    value = getattr(options, f"fix_d{n}")
+    return default if value is None else bool(value)
 
 
 def acdream_lighting(
@@ -75,96 +221,132 @@ def acdream_lighting(
     options: Options,
     *,
     name: str,
-    fix_d1: bool,
-    fix_d2: bool,
+    defaults: tuple[bool, bool, bool, bool],
 ) -> EngineResult:
-    """acdream's vertex shader (§5), with Fix D's two halves switchable (§6).
+    """acdream's vertex shader on the EnvCell shell (§5), Fix D's four parts switchable (§6).
 
-    Per vertex, with N̂ = normalize(N):
+    Per vertex, with N̂ = normalize(N), A the ambient, S the light set (entries −1 skipped,
+    a light entered twice summed twice):
 
-        lit = A + sun_term + Σ_{k∈S} p_k               (D-1 present)
-        lit = A + sun_term + min(Σ_{k∈S} p_k, 1)        (fix_d1)
-        on screen: min(interpolated lit, 1) per fragment
+        lit = A + sun + Σ_{k∈S} p_k              (D-1: the sum is not clamped)
+        lit = A + sun + min(Σ_{k∈S} p_k, 1)       (D-1 fixed)
+        on screen: min(interpolated lit, 1) per fragment (§8)
 
-    p_k: a static light by the bake's steps 1-7 (§2) with N̂; a dynamic light by the
-    hardware form (§3). sun_term = sunlight_color·max(0, N̂·sunlight) when the sun is valid
-    (acdream keeps the sun indoors). S: ``select_for_object`` for the cell's bounding
-    sphere (fix_d2), else for the leaked point with radius 0 (D-2, ``leaked_set_source``).
-    A is a float uniform: not rounded unless ``options.ambient_byte`` is True.
+    p_k, static: the bake's term (§2 steps 1-7) with N̂, the wrap in ENVCELL mode and
+    max(0, N̂·D) with D-3 (OBJECT mode); dynamic: c·I·max(0, N̂·L̂)/max(d, 10⁻³) within
+    1.5·F, no cap; a spot of either kind also passes the cone test. sun: with D-4 only,
+    sunlight_color·max(0, N̂·sunlight) when the capture marks the sun valid.
+    S: ``options.bound_set`` when imported (§10); else with D-2 fixed the shell's own set
+    (``own_set``); else the D-2 family (``d2_family``), every member evaluated, or the one
+    ``options.leak`` pins.
 
     A zero normal makes N̂ undefined: that vertex's lit and colour are NaN (reported in
-    the diagnostics, never replaced).
-
-    Choices where §5 is silent: the static terms are taken in landblock space (the bake's
-    terms are rigid-invariant, so this changes only rounding); a dynamic directional light
-    takes D3D's directional form and a dynamic spot adds 0 (``ignored_lights``); selection
-    treats every light by its position, whatever its type.
+    the diagnostics, never replaced). Choices where §5 is silent: terms are taken in
+    landblock space (they are rigid-invariant, so this changes only rounding); a dynamic
+    light exactly on a vertex adds 0 (its direction is undefined) and is counted; A is
+    the captured ambient as a float uniform (``options.ambient_byte`` rounds it).
     """
+    fix_d1, fix_d2, fix_d3, fix_d4 = (_fix(options, n, d) for n, d in zip((1, 2, 3, 4), defaults))
     positions = vertices.positions
     n_hat, zero_normal = unit_normals(vertices.normals)
     undefined = zero_normal | ~vertices.finite
+    pool = acdream_pool(lights, options.viewer_light)
 
-    if fix_d2:
-        centre, radius = bounding_sphere(positions)
-        chosen = select_for_object(lights, centre, radius)
-        leak_point, leak_source = None, None
+    notes: tuple[str, ...] = ()
+    if options.bound_set is not None:
+        bad = [r for r in options.bound_set if r >= len(lights)]
+        if bad:
+            raise EngineInputError(f"Options.bound_set names light row {bad[0]}, past the {len(lights)} lights")
+        sets: tuple[LightSet, ...] = (LightSet("imported", options.bound_set, "the set acdream bound (imported)"),)
+    elif fix_d2:
+        sets = (own_set(pool, lights, positions, options.fixd_set),)
     else:
-        leak_point, leak_source = leaked_set_source(lights, options)
-        chosen = (np.zeros(0, dtype=np.int64) if leak_point is None
-                  else select_for_object(lights, leak_point, LEAK_RADIUS))
+        sets, notes = d2_family(pool, lights, positions, options.leak_point)
+        if options.leak is not None:
+            names = [s.name for s in sets]
+            if options.leak not in names:
+                from aclight.errors import ChoiceError
 
-    static_rows = chosen[~lights.is_dynamic[chosen]]
-    dynamic_rows = chosen[lights.is_dynamic[chosen]]
-    contributions = bake_terms(positions, n_hat, lights, static_rows)
-    hardware, d_zero, ignored = hardware_terms(positions, n_hat, ~zero_normal, lights, dynamic_rows)
-    contributions = contributions + hardware
+                raise ChoiceError("D-2 member", options.leak, names)
+            sets = (sets[names.index(options.leak)],)
 
-    in_light_sum = np.zeros(len(lights), dtype=bool)
-    in_light_sum[chosen] = True
-    light_sum = contributions.sum(axis=1)
-    used = np.minimum(light_sum, 1.0) if fix_d1 else light_sum.copy()
+    counts = np.zeros((len(sets), len(lights)))
+    for m, s in enumerate(sets):
+        for r in s.entries:
+            if r != EMPTY:
+                counts[m, r] += 1.0
+    used_rows = np.flatnonzero(counts.any(axis=0))
 
-    ambient = ambient_as_byte(env.ambient) if options.ambient_byte else env.ambient
-    sun = sun_term(n_hat, env.sunlight_color, env.sunlight) if env.sunlight_valid else np.zeros_like(light_sum)
-    lit = ambient[None, :] + sun + used
-    lit[undefined] = np.nan
-    light_sum[undefined] = np.nan
-    used[undefined] = np.nan
+    terms = np.zeros((len(positions), len(lights), 3))
+    d_zero = np.zeros(len(positions), dtype=np.int64)
+    static_rows = used_rows[~lights.is_dynamic[used_rows] & (lights.type[used_rows] != LIGHT_DIRECTIONAL)]
+    dynamic_rows = used_rows[lights.is_dynamic[used_rows] & (lights.type[used_rows] != LIGHT_DIRECTIONAL)]
+    if static_rows.size:
+        terms[:, static_rows] = bake_point(
+            positions, n_hat, lights.position[static_rows], lights.color[static_rows],
+            lights.intensity[static_rows], lights.falloff[static_rows], wrap=fix_d3,
+        ) * cone_gate(positions, lights, static_rows)[:, :, None]
+    if dynamic_rows.size:
+        term, d_zero = hardware_point(
+            positions, n_hat, ~zero_normal, lights.position[dynamic_rows], lights.color[dynamic_rows],
+            lights.intensity[dynamic_rows], lights.falloff[dynamic_rows], min_distance=DYNAMIC_MIN_DISTANCE,
+        )
+        terms[:, dynamic_rows] = term * cone_gate(positions, lights, dynamic_rows)[:, :, None]
+    with np.errstate(invalid="ignore"):
+        terms[undefined] = np.nan
+
+    light_sums = np.einsum("ml,vlc->mvc", counts, terms)  # (M, V, 3)
+    used = np.minimum(light_sums, 1.0) if fix_d1 else light_sums
+    ambient = env.ambient if not options.ambient_byte else np.trunc(255.0 * env.ambient + 0.5) / 255.0
+    take_sun = not fix_d4 and env.sunlight_valid
+    sun = sun_term(n_hat, env.sunlight_color, env.sunlight) if take_sun else np.zeros((len(positions), 3))
     sun[undefined] = np.nan
-    contributions[undefined] = np.nan
-    color = np.minimum(lit, 1.0)
+    lits = ambient[None, None, :] + sun[None, :, :] + used
+    lits[:, undefined] = np.nan
 
+    first = sets[0]
+    lit = lits[0].copy()
+    color = np.minimum(lit, 1.0)
+    in_sum = counts[0] > 0
+    order = [r for r in dict.fromkeys(first.entries) if r != EMPTY]
+    family = None
+    if not fix_d2 and options.bound_set is None and options.leak is None:
+        family = LightSetFamily(
+            bug="D-2", members=tuple(s.name for s in sets), sources=tuple(s.source for s in sets),
+            counts=counts, lit=lits, terms=terms, notes=notes,
+        )
+    leak_point = None
+    if first.name == "point" and options.leak_point is not None:
+        leak_point = np.asarray(options.leak_point[:3])
     return EngineResult(
         engine=name,
         color=color,
         total=lit,
         lit=lit,
         fragment_clamp=True,
-        contributions=contributions,
-        in_light_sum=in_light_sum,
-        light_sum=light_sum,
-        light_sum_used=used,
+        contributions=counts[0][None, :, None] * terms,
+        in_light_sum=in_sum,
+        light_sum=light_sums[0],
+        light_sum_used=used[0].copy(),
         light_sum_cap="min(Σp, 1) per vertex (Fix D-1)" if fix_d1 else None,
         ambient_term=ambient,
         sun_term=sun,
-        light_set=chosen,
+        light_set=np.array(order, dtype=np.int64),
         diagnostics=vertex_diagnostics(vertices, zero_normal, d_zero, color),
-        ignored_lights=ignored,
+        ignored_lights=np.zeros(0, dtype=np.int64),
         leak_point=leak_point,
-        leak_source=leak_source,
+        leak_source=None if fix_d2 and options.bound_set is None else first.source,
+        light_set_name=first.name,
+        family=family,
     )
 
 
 def acdream(
     vertices: VertexArrays, lights: LightArrays, env: Environment, options: Options = DEFAULT_OPTIONS
 ) -> EngineResult:
-    """acdream before Fix D (§5): D-1 (the light sum is not clamped on its own; only the
-    fragment clamp min(·, 1) runs, after interpolation) and D-2 (the EnvCell shell reads
-    the set left bound by the last object drawn, modelled as the set selected at the viewer
-    light, radius 0). ``options.fix_d1`` / ``options.fix_d2`` switch either fix on."""
-    return acdream_lighting(
-        vertices, lights, env, options,
-        name=NAME,
-        fix_d1=bool(options.fix_d1),
-        fix_d2=bool(options.fix_d2),
-    )
+    """acdream before Fix D (§6): D-1 (the light sum is not clamped on its own; only the
+    fragment clamp runs, after interpolation), D-2 (the shell reads another draw's light
+    set: the whole family, or ``options.leak``) and D-4 (the shell takes the sun when the
+    capture marks it valid); D-3 off by default (§6 model choice: the wrap was ported
+    before Fix D). ``options.fix_d1`` .. ``fix_d4`` switch each part on or off."""
+    return acdream_lighting(vertices, lights, env, options, name=NAME, defaults=(False, False, True, False))

@@ -1,4 +1,4 @@
-"""Engine ``acdream-fixd``: acdream after Fix D (§6)."""
+"""Engine ``acdream-fixd``: acdream with Fix D as shipped (§6)."""
 
 from __future__ import annotations
 
@@ -11,19 +11,14 @@ NAME = "acdream-fixd"
 def acdream_fixd(
     vertices: VertexArrays, lights: LightArrays, env: Environment, options: Options = DEFAULT_OPTIONS
 ) -> EngineResult:
-    """acdream with Fix D (§6):
+    """acdream with Fix D as shipped (§6): the shell binds its own set, the whole pool
+    (``options.fixd_set`` "pool": every pool light, at most 47; "sphere8": the design
+    note's ≤ 8 lights at the cell's bounding sphere), in ENVCELL mode (the wrap, no sun),
+    with the light sum clamped on its own:
 
-        lit = A + sun_term + min(Σ_{k∈S} p_k, 1)     (per vertex; fragment clamp unchanged)
+        lit = A + min(Σ_{k∈pool} p_k, 1)      (per vertex; on screen min(interpolated lit, 1))
 
-    with S selected for the cell's own bounding sphere (centre of its landblock-space vertex
-    AABB, radius half its diagonal). Each half can be switched off on its own, to see what
-    the other fix alone does: ``options.fix_d1=False`` restores the unclamped sum (D-1),
-    ``options.fix_d2=False`` the leaked set (D-2; the result's ``leak_source`` then says
-    which point it was taken from). See ``acdream.acdream_lighting`` for the terms.
+    Each part can be switched off alone (``options.fix_d1`` .. ``fix_d4`` False) to see
+    what the others do without it. See ``acdream.acdream_lighting`` for the terms.
     """
-    return acdream_lighting(
-        vertices, lights, env, options,
-        name=NAME,
-        fix_d1=True if options.fix_d1 is None else options.fix_d1,
-        fix_d2=True if options.fix_d2 is None else options.fix_d2,
-    )
+    return acdream_lighting(vertices, lights, env, options, name=NAME, defaults=(True, True, True, True))

@@ -48,6 +48,8 @@ ROTATION_TOLERANCE = 1e-6
 anything past 1e-6 is not a rotation, not rounding."""
 
 ViewerLightRule = Literal["white-2.25", "first-dynamic"]
+FixDSet = Literal["pool", "sphere8"]
+FIXD_SETS: tuple[str, ...] = ("pool", "sphere8")
 
 
 class EngineInputError(AclightError, ValueError):
@@ -250,7 +252,9 @@ class LightArrays:
     heading    : (L, 3) the light frame's +y axis turned by its quaternion, landblock space;
                  read only for directional lights (other rows may hold anything, NaN too).
     is_dynamic : (L,) True for `dynamic_lights` (hardware), False for `static_lights` (bake).
-    index      : (L,) slot index in its list (selection's tie-break, §5).
+    index      : (L,) slot index in its list.
+    cone       : (L,) LIGHTINFO.cone_angle, radians: read only for spot lights (acdream's
+                 cone test, §5); points often carry garbage there, NaN included. Default 0.
 
     Every light an engine reads must be finite: a non-finite light would taint every
     vertex, so it is refused here, by row, field and value (the caller skips and reports
@@ -267,6 +271,7 @@ class LightArrays:
     heading: FloatArray
     is_dynamic: BoolArray
     index: IntArray
+    cone: FloatArray | None = None
 
     def __post_init__(self) -> None:
         own = "LightArrays"
@@ -279,6 +284,7 @@ class LightArrays:
         head = _float_array(own, "heading", self.heading, (n, 3))
         dyn = _bool_array(own, "is_dynamic", self.is_dynamic, (n,))
         idx = _int_array(own, "index", self.index, (n,))
+        cone = _float_array(own, "cone", np.zeros(n) if self.cone is None else self.cone, (n,))
         bad = ~np.isin(typ, list(LIGHT_TYPE_CODES.values()))
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
@@ -289,7 +295,8 @@ class LightArrays:
             _require_finite(own, name, arr)
         _require_finite(own, "heading", head, rows=typ == LIGHT_DIRECTIONAL)
         for name, arr in (("position", pos), ("color", col), ("intensity", inten), ("falloff", fall),
-                          ("type", typ), ("heading", head), ("is_dynamic", dyn), ("index", idx)):
+                          ("type", typ), ("heading", head), ("is_dynamic", dyn), ("index", idx),
+                          ("cone", cone)):
             object.__setattr__(self, name, arr)
 
     @classmethod
@@ -304,6 +311,7 @@ class LightArrays:
         heading: ArrayLike | None = None,
         is_dynamic: ArrayLike = False,
         index: ArrayLike | None = None,
+        cone: ArrayLike = 0.0,
     ) -> LightArrays:
         """Convenience: scalars broadcast over the lights; ``index`` defaults to the row
         number within each list; ``heading`` to +y."""
@@ -330,6 +338,7 @@ class LightArrays:
             heading=head,
             is_dynamic=dyn,
             index=idx,
+            cone=np.broadcast_to(np.asarray(cone, dtype=np.float64), (n,)),
         )
 
     @classmethod
@@ -343,7 +352,7 @@ class LightArrays:
         """These lights followed by ``other``'s (capture order kept)."""
         return LightArrays(
             *(np.concatenate([getattr(self, f), getattr(other, f)]) for f in
-              ("position", "color", "intensity", "falloff", "type", "heading", "is_dynamic", "index"))
+              ("position", "color", "intensity", "falloff", "type", "heading", "is_dynamic", "index", "cone"))
         )
 
     def moved(self, rotation: ArrayLike, translation: ArrayLike) -> LightArrays:
@@ -352,7 +361,7 @@ class LightArrays:
         return LightArrays(
             self.position @ rot.T + np.asarray(translation, dtype=np.float64),
             self.color, self.intensity, self.falloff, self.type,
-            self.heading @ rot.T, self.is_dynamic, self.index,
+            self.heading @ rot.T, self.is_dynamic, self.index, self.cone,
         )
 
 
@@ -401,19 +410,35 @@ class Options:
                      D3DCOLOR (§4). None: the engine's own default (True for ``retail``
                      and ``d3d-naive``, False for the acdream engines, whose A is a float
                      uniform).
-    fix_d1         : clamp the light sum on its own, min(Σp, 1) (§6). None: the engine's
-                     default (False for ``acdream``, True for ``acdream-fixd``).
-    fix_d2         : select the cell's own set for its bounding sphere (§6) instead of the
-                     leaked one (§5 D-2). None: the engine's default, as for fix_d1.
-    leak_point     : (3,) m, landblock space: the point whose set leaks under D-2 (radius 0).
-                     None: the viewer light's position, found by ``viewer_light``.
-    viewer_light   : how the viewer light (the dynamic light 2 m above the player, §5/§9)
-                     is recognised when ``leak_point`` is None:
+    fix_d1         : D-1 fixed: clamp acdream's light sum on its own, min(Σp, 1) (§6).
+    fix_d2         : D-2 fixed: the EnvCell shell binds its own light set (``fixd_set``)
+                     instead of reading another draw's (the D-2 family, §6).
+    fix_d3         : D-3 fixed: static lights take the ENVCELL wrap term, not OBJECT mode's
+                     max(0, N̂·D) (§6).
+    fix_d4         : D-4 fixed: no sun on the shell (ENVCELL mode); with D-4 the captured sun
+                     is added when the capture marks it valid (§6).
+                     For each fix, None is the engine's default: ``acdream-fixd`` has all four;
+                     ``acdream`` has D-1, D-2 and D-4 and not D-3 (§6 model choice: the wrap
+                     was ported before Fix D).
+    fixd_set       : the shell's own set under Fix D-2: "pool" (as shipped: every pool light,
+                     at most 47) or "sphere8" (the design note's plan: ``SelectForObject`` at
+                     the cell's bounding sphere, at most 8) (§6).
+    leak           : pin D-2 to one member of its family ("empty", "viewer-x8", "player",
+                     "cell", "object:S3", "object:D1", "point"); None evaluates the whole
+                     family and reports each wall's range (§6).
+    leak_point     : (x, y, z, r) m, landblock space: the family's "point" member, the set
+                     ``SelectForObject`` picks at that centre and radius (r 0 when given as 3
+                     numbers). None: no such member.
+    viewer_light   : how the viewer light (acdream's pool light 0: the dynamic light 2 m
+                     above the player, §5/§9) is recognised in a capture:
                      "white-2.25" (default): the first dynamic light, in capture order, whose
                      colour is (1, 1, 1) and intensity 2.25 (§9's viewer light), each within
                      ``VIEWER_MATCH_TOLERANCE``; "first-dynamic": the first dynamic light in
-                     capture order. With no match the leaked set is empty, and the result's
-                     ``leak_source`` says so.
+                     capture order. With no match the pool has no viewer light, and the
+                     family members that need it (viewer-x8, player) are left out and said.
+    bound_set      : rows of the lights acdream really bound on the shell (imported from
+                     RenderDoc, §10), −1 for an empty entry: replaces the D-2 family and the
+                     own set alike. None: not imported.
     """
 
     diffuse_val: float = 1.0
@@ -421,24 +446,43 @@ class Options:
     ambient_byte: bool | None = None
     fix_d1: bool | None = None
     fix_d2: bool | None = None
-    leak_point: tuple[float, float, float] | None = None
+    fix_d3: bool | None = None
+    fix_d4: bool | None = None
+    fixd_set: FixDSet = "pool"
+    leak: str | None = None
+    leak_point: tuple[float, float, float, float] | None = None
     viewer_light: ViewerLightRule = "white-2.25"
+    bound_set: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         m = self.diffuse_val
         if isinstance(m, bool) or not isinstance(m, (int, float, np.floating, np.integer)) or not np.isfinite(m):
             raise EngineInputError(f"Options.diffuse_val must be a finite number; got {m!r}")
         object.__setattr__(self, "diffuse_val", float(m))
-        for name in ("quantize", "ambient_byte", "fix_d1", "fix_d2"):
+        for name in ("quantize", "ambient_byte", "fix_d1", "fix_d2", "fix_d3", "fix_d4"):
             v = getattr(self, name)
             if not (isinstance(v, bool) or (v is None and name != "quantize")):
                 allowed = "True or False" if name == "quantize" else "True, False or None"
                 raise EngineInputError(f"Options.{name} must be {allowed}; got {v!r}")
         if self.leak_point is not None:
-            p = np.asarray(self.leak_point, dtype=np.float64)
-            if p.shape != (3,) or not np.isfinite(p).all():
-                raise EngineInputError(f"Options.leak_point must be 3 finite metres (x, y, z); got {self.leak_point!r}")
-            object.__setattr__(self, "leak_point", tuple(float(x) for x in p))
+            try:
+                p = np.asarray(self.leak_point, dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                p = np.zeros(0)
+            if p.shape not in ((3,), (4,)) or not np.isfinite(p).all() or (p.size == 4 and p[3] < 0):
+                raise EngineInputError(
+                    f"Options.leak_point must be x, y, z[, r]: finite metres, r ≥ 0; got {self.leak_point!r}"
+                )
+            object.__setattr__(self, "leak_point", tuple(float(x) for x in (*p, 0.0)[:4]))
+        if self.fixd_set not in FIXD_SETS:
+            raise EngineInputError(f"Options.fixd_set {self.fixd_set!r} is not a set (valid: {', '.join(FIXD_SETS)})")
+        if self.leak is not None and not isinstance(self.leak, str):
+            raise EngineInputError(f"Options.leak must be a member name or None; got {self.leak!r}")
+        if self.bound_set is not None:
+            rows = tuple(self.bound_set)
+            if not all(isinstance(r, (int, np.integer)) and not isinstance(r, bool) and r >= -1 for r in rows):
+                raise EngineInputError(f"Options.bound_set must hold light rows (≥ 0) or −1; got {self.bound_set!r}")
+            object.__setattr__(self, "bound_set", tuple(int(r) for r in rows))
         if self.viewer_light not in ("white-2.25", "first-dynamic"):
             raise EngineInputError(
                 f"Options.viewer_light {self.viewer_light!r} is not a rule (valid: 'white-2.25', 'first-dynamic')"
@@ -486,6 +530,51 @@ class VertexDiagnostics:
 
 
 @dataclass(frozen=True, eq=False)
+class LightSetFamily:
+    """Every scenario of a light set that no capture can pin (D-2, §6), each evaluated.
+
+    bug      : the bug whose scenarios these are ("D-2").
+    members  : (M,) member names, in the order they were built.
+    sources  : (M,) a sentence each: where that member's set comes from.
+    counts   : (M, L) how many entries of each member's set hold light row l (viewer-x8
+               holds the viewer light 8 times: it is summed 8 times).
+    lit      : (M, V, 3) the vertex shader's lit under each member, before the fragment
+               clamp (what §8 interpolates).
+    terms    : (V, L, 3) each light's p_k at each vertex, after its own cap (0 for a light
+               in no member's set).
+    notes    : members that could not be built, and why.
+    """
+
+    bug: str
+    members: tuple[str, ...]
+    sources: tuple[str, ...]
+    counts: FloatArray
+    lit: FloatArray
+    terms: FloatArray
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for arr in (self.counts, self.lit, self.terms):
+            arr.setflags(write=False)
+
+    def index(self, name: str) -> int:
+        try:
+            return self.members.index(name)
+        except ValueError:
+            from aclight.errors import ChoiceError
+
+            raise ChoiceError(f"{self.bug} member", name, list(self.members)) from None
+
+    def rows(self, m: int) -> IntArray:
+        """Rows of the lights in member m's set."""
+        return np.flatnonzero(self.counts[m] > 0).astype(np.int64)
+
+    def contributions(self, m: int) -> FloatArray:
+        """(V, L, 3) each light's term as member m sums it (times its count)."""
+        return self.counts[m][None, :, None] * self.terms
+
+
+@dataclass(frozen=True, eq=False)
 class EngineResult:
     """What an engine puts on screen at each vertex (before texture), and how it got there.
 
@@ -518,8 +607,12 @@ class EngineResult:
                      form): they add 0.
     bake, bake_bytes : retail only: E as stored (float), and the stored bytes trunc(255·E)
                      (integer values 0..255 held as float so an undefined vertex is NaN).
-    leak_point, leak_source : where D-2's leaked set was taken from (acdream with D-2), else
-                     None (§6: the report must say).
+    leak_point, leak_source : where the light set was taken from (acdream: the member's
+                     centre, or None, and a sentence; §6: the report must say), else None.
+    light_set_name : acdream: the name of the set these arrays show ("own:pool",
+                     "own:sphere8", "imported", or a D-2 member); else None.
+    family         : acdream with D-2 and no member pinned: every member of the family,
+                     evaluated (``LightSetFamily``); the arrays above show its first member.
     """
 
     engine: str
@@ -541,6 +634,8 @@ class EngineResult:
     bake_bytes: FloatArray | None = None
     leak_point: FloatArray | None = None
     leak_source: str | None = None
+    light_set_name: str | None = None
+    family: LightSetFamily | None = None
 
     def __post_init__(self) -> None:
         for name in ("color", "total", "lit", "contributions", "light_sum", "light_sum_used",

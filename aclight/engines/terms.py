@@ -29,8 +29,10 @@ def bake_point(
     color: FloatArray,
     intensity: FloatArray,
     falloff: FloatArray,
+    wrap: bool = True,
 ) -> FloatArray:
-    """The retail bake's point light, `calc_point_light` (§2, steps 1-7).
+    """The retail bake's point light, `calc_point_light` (§2, steps 1-7); also acdream's
+    static light (§5), which is the same term with N̂ for N (``wrap`` False: its OBJECT mode).
 
     With P the vertex (m), N its normal (used as given: the raw authored normal for
     retail, N̂ for acdream), L the light (m), c its colour, I its intensity, F its falloff (m):
@@ -43,7 +45,9 @@ def bake_point(
         term_k = min(s·c_k, c_k)      only if d < R (strict) and w > 0 (strict), else 0
 
     At d = 0, w = 0 and the strict back-face gate drops the light (no NaN). A zero N gives
-    w = d/3 > 0: the vertex glows. Positions (V, 3), normals (V, 3), lights (L, ...).
+    w = d/3 > 0: the vertex glows. ``wrap`` False takes w = N·D instead of the wrap term
+    (acdream's OBJECT mode, §5; bug D-3 on the EnvCell shell, §6); acdream's a = w/d for
+    d ≤ 1 is the same gate as d² ≤ 1. Positions (V, 3), normals (V, 3), lights (L, ...).
     Returns (V, L, 3).
     """
     delta = light_positions[None, :, :] - positions[:, None, :]  # D, (V, L, 3)
@@ -51,7 +55,7 @@ def bake_point(
     d = np.sqrt(d2)
     reach = BAKE_RANGE_PER_FALLOFF * falloff  # R, (L,)
     n_dot_d = np.einsum("vk,vlk->vl", normals, delta)
-    w = (0.5 * d + n_dot_d) / 1.5
+    w = (0.5 * d + n_dot_d) / 1.5 if wrap else n_dot_d
     counts = (d < reach[None, :]) & (w > 0.0)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         a = np.where(d2 <= 1.0, w / d, w / (d2 * d))
@@ -76,8 +80,10 @@ def hardware_point(
     color: FloatArray,
     intensity: FloatArray,
     falloff: FloatArray,
+    min_distance: float = 0.0,
 ) -> tuple[FloatArray, IntArray]:
-    """A Direct3D 9 fixed-function point light (§3), per vertex.
+    """A Direct3D 9 fixed-function point light (§3), per vertex; also acdream's dynamic
+    light (§5), which divides by max(d, ``min_distance``) (10⁻³ m) instead of d.
 
     Diffuse = c·I; attenuation 1/(0 + 1·d + 0·d²) = 1/d; Range = 1.5·F (m):
 
@@ -96,7 +102,7 @@ def hardware_point(
     counts = (~on_vertex) & normal_ok[:, None] & (d < reach[None, :])
     with np.errstate(divide="ignore", invalid="ignore"):
         cosine = np.einsum("vk,vlk->vl", unit_normals, delta) / d
-        scale = intensity[None, :] * np.maximum(cosine, 0.0) / d
+        scale = intensity[None, :] * np.maximum(cosine, 0.0) / np.maximum(d, min_distance)
     scale = np.where(counts, scale, 0.0)
     return scale[:, :, None] * color[None, :, :], on_vertex.sum(axis=1).astype(np.int64)
 
@@ -178,6 +184,28 @@ def bake_terms(
     return out
 
 
+def cone_gate(positions: FloatArray, lights: LightArrays, rows: IntArray,
+              light_positions: FloatArray | None = None) -> BoolArray:
+    """acdream's spot cone test (§5), (V, K) for the lights of ``rows``: True for a light
+    that is not a spot; for a spot, the angle between its heading and the direction from
+    the light to the vertex must be strictly below half its cone angle (radians). A spot
+    whose heading or cone is not finite, or a vertex on the light, passes nothing."""
+    lp = (lights.position if light_positions is None else light_positions)[rows]
+    spot = lights.type[rows] == LIGHT_SPOT
+    out = np.ones((positions.shape[0], rows.size), dtype=bool)
+    if not spot.any():
+        return out
+    s = np.flatnonzero(spot)
+    to_vertex = positions[:, None, :] - lp[None, s, :]
+    heading = lights.heading[rows[s]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = heading / np.linalg.norm(heading, axis=1)[:, None]
+        cosine = np.einsum("vsk,sk->vs", to_vertex, h) / np.linalg.norm(to_vertex, axis=2)
+        angle = np.arccos(np.clip(cosine, -1.0, 1.0))
+        out[:, s] = angle < lights.cone[rows[s]][None, :] / 2.0
+    return out
+
+
 def sun_term(unit_normals: FloatArray, sunlight_color: FloatArray, sunlight: FloatArray) -> FloatArray:
     """§5: sunlight_color · max(0, N̂·sunlight); ``sunlight`` points toward the sun and its
     length is the sun's strength (not normalised). Returns (V, 3)."""
@@ -190,19 +218,29 @@ def light_reach(lights: LightArrays) -> FloatArray:
     return np.where(lights.is_dynamic, HARDWARE_RANGE_PER_FALLOFF, BAKE_RANGE_PER_FALLOFF) * lights.falloff
 
 
-def select_for_object(lights: LightArrays, centre: FloatArray, radius: float, limit: int = MAX_LIGHTS) -> IntArray:
-    """acdream's `SelectForObject`, as the reference models it (§5).
+def select_nearest(
+    positions: FloatArray, reach: FloatArray, centre: FloatArray, radius: float, limit: int = MAX_LIGHTS
+) -> IntArray:
+    """acdream's `SelectForObject(centre, radius)` over lights given in pool order (§5).
 
-    A light is a candidate when |L − centre| < R_k + radius (strict); candidates are
-    ordered by |L − centre| ascending, ties by (static before dynamic, then slot index);
-    the first ``limit`` (8) are kept. Returns their rows, in that order.
+    A light is a candidate when |L − centre|² < (R + radius)² (strict); candidates are
+    ordered by squared distance ascending, ties kept in the order given (a stable sort: a
+    later light replaces the 8th only when strictly nearer); the first ``limit`` are kept.
+    positions (P, 3) m, reach (P,) m. Returns indices into the given arrays, in that order.
     """
-    if len(lights) == 0 or not np.isfinite(centre).all():
+    if positions.shape[0] == 0 or not np.isfinite(centre).all():
         return np.zeros(0, dtype=np.int64)
-    dist = np.sqrt(((lights.position - centre[None, :]) ** 2).sum(axis=1))
-    candidate = dist < light_reach(lights) + radius
-    order = np.lexsort((lights.index, lights.is_dynamic, dist))
-    return order[candidate[order]][:limit].astype(np.int64)
+    offset = positions - centre[None, :]
+    d2 = np.einsum("pk,pk->p", offset, offset)
+    candidate = np.flatnonzero(d2 < (reach + radius) ** 2)
+    order = candidate[np.argsort(d2[candidate], kind="stable")]
+    return order[:limit].astype(np.int64)
+
+
+def select_for_object(lights: LightArrays, centre: FloatArray, radius: float, limit: int = MAX_LIGHTS) -> IntArray:
+    """``select_nearest`` over every light, in row order, each with its list's reach
+    (``light_reach``). Returns rows."""
+    return select_nearest(lights.position, light_reach(lights), centre, radius, limit)
 
 
 def bounding_sphere(positions: FloatArray) -> tuple[FloatArray, float]:
