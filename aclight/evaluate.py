@@ -10,7 +10,7 @@ results out. No I/O, no printing.
 - ``ground_truth``: the retail engine's bake bytes against the captured `Vertex.diffuse`.
 - ``evaluate_frame``: all of the above for one ``Frame``.
 
-Section numbers (§n) refer to ``shared/reference/lighting-models.md``.
+Section numbers (§n) refer to ``docs/lighting-models.md``.
 """
 
 from __future__ import annotations

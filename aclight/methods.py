@@ -24,7 +24,7 @@ directional lights in capture order; the hardware slots likewise, points then di
 A light that cannot reach a vertex adds exactly +0.0, so skipping it changes no bit.
 Retail's own ``sum(axis=1)`` may group differently: the results agree to ~1e-16.
 
-Section numbers (§n) refer to ``shared/reference/lighting-models.md``.
+Section numbers (§n) refer to ``docs/lighting-models.md``.
 """
 
 from __future__ import annotations

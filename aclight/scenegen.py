@@ -13,7 +13,7 @@ turn about z only, so landblock -> cell-local and back lose nothing but float64 
 Torches sit 0.1-0.5 m in front of a wall, inside the room, 1.5-3 m up: the wall right
 behind a torch saturates while the far side of the room stays dim.
 
-Section numbers (§n) refer to ``shared/reference/lighting-models.md``.
+Section numbers (§n) refer to ``docs/lighting-models.md``.
 """
 
 from __future__ import annotations

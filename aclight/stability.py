@@ -73,7 +73,7 @@ What to conclude (measured by ``stability_map()`` with ``MAP_OPTIONS``;
   takes what its cost model ranks first among ``exact``, ``culled`` and
   ``float32-checked``, each within half a step.
 
-Section numbers (§n) refer to ``shared/reference/lighting-models.md``. Pure: no printing.
+Section numbers (§n) refer to ``docs/lighting-models.md``. Pure: no printing.
 """
 
 from __future__ import annotations

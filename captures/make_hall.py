@@ -9,7 +9,7 @@ the values in the log are independent of the code they are used to test. The log
 edited by hand: tests/test_make_hall.py regenerates it and compares byte for byte.
 
 Nothing here was read from a live client. The scene is built from the published facts of
-shared/reference/lighting-models.md section 9 (38 static + 2 dynamic lights, their kinds,
+docs/lighting-models.md section 9 (38 static + 2 dynamic lights, their kinds,
 colours, intensities and falloffs) and the layouts of capture-formats.md. Where a value is a
 choice of ours it says so below.
 

@@ -2,7 +2,7 @@
 reference names, and invariants over every registered engine.
 
 Expected values are computed by hand in the comments (never with the code under test).
-Sections (§n) refer to shared/reference/lighting-models.md.
+Sections (§n) refer to docs/lighting-models.md.
 """
 
 from __future__ import annotations

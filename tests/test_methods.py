@@ -3,7 +3,7 @@ and each other (bit for bit), float32 against exact within a derived error budge
 as the 8-light approximation it is, wall-centre as one colour a wall, and the edges (NaN
 input, zero normals, d = 0, directional, spot, negative colour, more than 8 dynamic lights).
 
-Sections (§n) refer to shared/reference/lighting-models.md.
+Sections (§n) refer to docs/lighting-models.md.
 """
 
 from __future__ import annotations

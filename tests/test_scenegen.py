@@ -1,7 +1,7 @@
 """Generated scenes: deterministic per seed, the sizes asked for, placements about z, torches
 where the design puts them, and lights reaching cells as designed (the ladder exactly).
 
-Sections (§n) refer to shared/reference/lighting-models.md.
+Sections (§n) refer to docs/lighting-models.md.
 """
 
 from __future__ import annotations

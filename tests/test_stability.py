@@ -3,7 +3,7 @@ the math gives, and the decimal reference against §2-§4 worked by hand.
 
 Steps are 8-bit steps (1/255 of a channel); the map's default options leave the bake
 unquantised, ambient rounded to a byte (51/255 = 0.2) and m = 1. Section numbers (§n)
-refer to shared/reference/lighting-models.md.
+refer to docs/lighting-models.md.
 """
 
 from __future__ import annotations

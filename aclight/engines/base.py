@@ -11,7 +11,7 @@ it) and every error names the field, the row and the value. Arrays are copied to
 behind an engine's back.
 
 Units: metres in landblock space (z up); colours as floats per channel, nominally [0, 1].
-Section numbers (§n) refer to ``shared/reference/lighting-models.md``.
+Section numbers (§n) refer to ``docs/lighting-models.md``.
 """
 
 from __future__ import annotations
