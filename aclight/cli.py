@@ -177,6 +177,13 @@ class _Choices:
     """Engine names for typer, from the one registry."""
 
     @staticmethod
+    def engine_or_import(value: str) -> str:
+        """An engine, or acdream's own output as ``renderdoc:VSOUT.csv[,key=value...]``."""
+        if value.startswith("renderdoc:"):
+            return value
+        return _Choices.engine(value)
+
+    @staticmethod
     def engine(value: str) -> str:
         from .engines import get_engine
 
@@ -208,6 +215,23 @@ def _options(diffuse_val, quantize, fixes, fixd_set="pool", leak=None, leak_poin
         )
     except AclightError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
+
+
+def _placement(origin: str | None, rotation: str):
+    """(origin, rotation) from --cell-origin / --cell-rotation, or None without an origin."""
+    if origin is None:
+        return None
+    try:
+        o = tuple(float(x) for x in origin.split(","))
+        q = tuple(float(x) for x in rotation.split(","))
+        import math
+
+        if len(o) != 3 or len(q) != 4 or not all(math.isfinite(x) for x in (*o, *q)) or not any(q):
+            raise ValueError
+    except ValueError:
+        raise fail(f"--cell-origin takes x,y,z and --cell-rotation w,x,y,z (finite, not all zero);"
+                   f" got {origin!r}, {rotation!r}", EXIT_USAGE) from None
+    return o, q
 
 
 def _leak_choice(value: str | None) -> str | None:
@@ -280,14 +304,24 @@ FrameOpt = Annotated[
 
 
 def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engines, options,
-                method: str = "exact"):
+                method: str = "exact", placement=None, lit_varying: str = "vLit"):
     """Parse, assemble the scene, evaluate, compute retail's colours by ``method``: the one
-    pipeline eval, diff and explain share. Returns (capture, evaluation, diagnostics, choice)."""
+    pipeline eval, diff and explain share. An engine given as ``renderdoc:…`` is acdream's
+    own output (§10), joined to the cell it draws. Returns (capture, evaluation,
+    diagnostics, choice)."""
     from .auto import apply_method
     from .evaluate import EvaluateError, evaluate_frame, scene_frame
+    from .imports import acdream_output as ado
 
     capture = _load(capture_path)
+    specs = [e for e in engines if ado.is_spec(e)]
+    try:
+        spec = ado.parse_spec(specs[0]) if specs else None
+    except ado.SpecError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
+    engines = [ado.NAME if ado.is_spec(e) else e for e in engines]
     extra = []
+    imported_notes: tuple = ()
     if scene is not None:
         from .scene import load_scene
 
@@ -296,19 +330,38 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         except AclightError as exc:  # an unreadable file or an invalid scene, one line each
             raise fail(str(exc), EXIT_INPUT) from None
     try:
+        if spec is not None and not extra and not any(f.cells for f in capture.frames):
+            if placement is None:
+                raise fail(f"{capture.source} holds no cell geometry: give --cell-origin x,y,z (and"
+                           " --cell-rotation w,x,y,z) to place the walls of the RenderDoc export", EXIT_USAGE)
+            cell, imported_notes = ado.renderdoc_cell(spec, *placement)
+            extra = [cell]
         lit, notes = scene_frame(capture, frame, extra)
-        evaluation = evaluate_frame(lit, engines, options)
-    except EvaluateError as exc:
+        evaluation = evaluate_frame(lit, [e for e in engines if e != ado.NAME], options)
+        if spec is not None:
+            evaluation, joined = ado.attach_renderdoc(evaluation, spec, lit_varying=lit_varying)
+            imported_notes = (*imported_notes, *joined)
+    except (EvaluateError, InputError) as exc:
         raise fail(str(exc), EXIT_INPUT) from None
+    except ado.rd.RenderDocError as exc:
+        raise fail(str(exc), EXIT_INPUT) from None
+    except ado.SpecError as exc:
+        raise fail(str(exc), EXIT_USAGE if "cell=" in str(exc) and "among" in str(exc) else EXIT_INPUT) from None
     except ChoiceError as exc:  # a --leak member this scene does not have
         raise fail(str(exc), EXIT_USAGE) from None
     diagnostics = list(capture.diagnostics) + list(notes) + list(evaluation.diagnostics)
+    global _IMPORTED
+    _IMPORTED = list(imported_notes)
     if not any(c.geometry.walls for c in evaluation.cells):
         _print_found(capture.source, diagnostics)
         raise fail(f"{capture.source}: no cell with a wall to light ({len(evaluation.cells)} usable cells;"
                    " bake_vertices.cdb needs $t13/$t14 for the triangles)", EXIT_INPUT)
     evaluation, choice = apply_method(evaluation, method)  # only once there is a wall to show
     return capture, evaluation, diagnostics, choice
+
+
+_IMPORTED: list = []
+"""(file, diagnostic) pairs about acdream's exports, from the last ``_evaluation``."""
 
 
 def _method_doc(choice) -> dict:
@@ -416,7 +469,17 @@ def diff(
         list[str], typer.Argument(metavar="CAPTURE [CAPTURE_B]", help="One capture: engine b against a on its walls. Two: their lights, added, removed and changed.")
     ],
     a: Annotated[str, typer.Option("--a", callback=_Choices.engine, help="Reference engine.")] = "retail",
-    b: Annotated[str, typer.Option("--b", callback=_Choices.engine, help="Engine compared.")] = "acdream",
+    b: Annotated[str, typer.Option("--b", callback=_Choices.engine_or_import,
+                                   help="Engine compared, or acdream's own output: renderdoc:VSOUT.csv[,vsin=VSIN.csv][,lightset=FILE][,lights=FILE][,stride=8][,instance=0][,cell=ID].")] = "acdream",
+    cell_origin: Annotated[
+        Optional[str], typer.Option("--cell-origin", help="x,y,z (m): where a RenderDoc export's cell stands, for a capture with no geometry.")
+    ] = None,
+    cell_rotation: Annotated[
+        str, typer.Option("--cell-rotation", help="w,x,y,z: that cell's rotation.")
+    ] = "1,0,0,0",
+    lit_varying: Annotated[
+        str, typer.Option("--lit-varying", help="The vertex output that holds acdream's lit, in a RenderDoc export.")
+    ] = "vLit",
     tolerance: Annotated[
         float, typer.Option(help="Largest |ΔY| that still matches (default one 8-bit step).")
     ] = 1 / 255,
@@ -445,7 +508,12 @@ def diff(
     if len(captures) != 1:
         raise fail("diff takes one capture (engines) or two (their lights)", EXIT_USAGE)
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
-    capture, evaluation, diagnostics, choice = _evaluation(captures[0], scene, frame, [a, b], options, method)
+    placement = _placement(cell_origin, cell_rotation)
+    capture, evaluation, diagnostics, choice = _evaluation(captures[0], scene, frame, [a, b], options, method,
+                                                           placement, lit_varying)
+    imported = b.startswith("renderdoc:")
+    if imported:
+        b = "renderdoc"
     ba, bb = evaluation.brightness(a), evaluation.brightness(b)
     comparisons = compare(ba, bb, tolerance=tolerance)
     by_a, by_b = {x.wall: x for x in ba}, {x.wall: x for x in bb}
@@ -485,7 +553,8 @@ def diff(
             "walls": [wall_doc(c) for c in comparisons],
             "summary": {"walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined)},
             "leaked_set": "; ".join(leak) or None,
-            "diagnostics": [d.model_dump(mode="json") for d in diagnostics],
+            "diagnostics": [d.model_dump(mode="json") for d in diagnostics]
+            + [{**d.model_dump(mode="json"), "source": src} for src, d in _IMPORTED],
         }
         _json_dump(_dumps(doc))
     else:
@@ -494,8 +563,17 @@ def diff(
         out.print(report.diff_summary(comparisons, a, b))
         for line in leak:
             out.print(report.note(line, style="yellow"))
+        for src, d in _IMPORTED:
+            if d.severity == "info":
+                out.print(report.note(f"{src}: {d.message}", style="cyan"))
         _print_choice(choice, explain_method)
         _print_found(capture.source, diagnostics)
+    for src, d in _IMPORTED:
+        if d.severity != "info":
+            err.print(report.diagnostic_line(src, d), markup=False, soft_wrap=True)
+    if imported and any(d.severity == "error" for _, d in _IMPORTED):
+        # what could be matched was compared and shown; the export itself is damaged
+        raise fail("acdream's RenderDoc export could not all be used: see the errors above", EXIT_INPUT)
     if differ:
         raise typer.Exit(EXIT_FINDINGS)
 

@@ -1202,10 +1202,13 @@ def difference_causes(
     only_b = _reaching(contrib_b, vertices) - _reaching(contrib_a, vertices)
     if member_b is not None:
         causes.append(f"nearest {rb.family.bug if rb.family else 'D-2'} set: {member_b}")
-    if only_a:
-        causes.append(f"misses {names(only_a)}")
-    if only_b:
-        causes.append(f"adds {names(only_b)}")
+    if rb.light_set_name == "unknown":  # acdream's own output without its light set (§10)
+        causes.append("light set not exported (add lightset=FILE to name the lights acdream bound)")
+    else:
+        if only_a:
+            causes.append(f"misses {names(only_a)}")
+        if only_b:
+            causes.append(f"adds {names(only_b)}")
     # b's clamps are the ones a diff asks about: a fragment clamp that only cuts after
     # interpolation lets a vertex above 1 pull its whole triangle up (§8).
     if rb.fragment_clamp and lit_b is not None:
