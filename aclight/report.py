@@ -346,13 +346,20 @@ def diff_table(rows, causes: dict[str, tuple[str, ...]], a: str, b: str, source:
             steps(c.delta_max_channel),
             fixed(c.hue_shift_deg, 1),
             Text(verdict_text(c), style=VERDICT_STYLE[c.verdict]),
-            "" if c.verdict == "matches" else "; ".join(causes.get(c.wall, ())),
+            # an open verdict's reason is its range, shown in b's column and the footnote
+            "" if c.verdict in ("matches", "undetermined") else "; ".join(causes.get(c.wall, ())),
         )
     table.caption = (
         f"{a}, {b}: mean colour, luminance Y, % of vertices saturated. ΔY, Δmax: {b} − {a} in"
         " 8-bit steps (luminance, largest channel); hue°: angle between the mean colours'"
         " chromas. S3: static slot 3, D0: dynamic slot 0."
     )
+    if any(c.verdict == "undetermined" for c, _, _ in rows):
+        table.caption += (
+            " lo…hi: the wall's Y over every light set D-2 may have leaked (darkest and brightest);"
+            " ΔY, Δmax there: to the set nearest retail. undetermined: retail lies within that range, so the capture cannot tell"
+            " (`aclight explain --wall W` lists the sets; `--leak SET` pins one)."
+        )
     table.caption_justify = "left"
     return table
 
