@@ -292,6 +292,15 @@ LeakPointOpt = Annotated[
 ]
 
 
+RENDERDOC_HELP = ("acdream's own output: renderdoc:VSOUT.csv[,vsin=VSIN.csv][,lightset=FILE][,lights=FILE]"
+                  "[,stride=8][,instance=0][,cell=ID] (see README, Comparing with acdream itself)")
+CellOriginOpt = Annotated[
+    Optional[str], typer.Option("--cell-origin", help="x,y,z (m): where a RenderDoc export's cell stands, for a capture with no geometry.")
+]
+CellRotationOpt = Annotated[str, typer.Option("--cell-rotation", help="w,x,y,z: that cell's rotation.")]
+LitVaryingOpt = Annotated[
+    str, typer.Option("--lit-varying", help="The vertex output that holds acdream's lit, in a RenderDoc export.")
+]
 SceneOpt = Annotated[
     Optional[Path], typer.Option("--scene", help="A TOML file of hand-written cells to add.")
 ]
@@ -470,16 +479,10 @@ def diff(
     ],
     a: Annotated[str, typer.Option("--a", callback=_Choices.engine, help="Reference engine.")] = "retail",
     b: Annotated[str, typer.Option("--b", callback=_Choices.engine_or_import,
-                                   help="Engine compared, or acdream's own output: renderdoc:VSOUT.csv[,vsin=VSIN.csv][,lightset=FILE][,lights=FILE][,stride=8][,instance=0][,cell=ID].")] = "acdream",
-    cell_origin: Annotated[
-        Optional[str], typer.Option("--cell-origin", help="x,y,z (m): where a RenderDoc export's cell stands, for a capture with no geometry.")
-    ] = None,
-    cell_rotation: Annotated[
-        str, typer.Option("--cell-rotation", help="w,x,y,z: that cell's rotation.")
-    ] = "1,0,0,0",
-    lit_varying: Annotated[
-        str, typer.Option("--lit-varying", help="The vertex output that holds acdream's lit, in a RenderDoc export.")
-    ] = "vLit",
+                                   help="Engine compared, or " + RENDERDOC_HELP + ".")] = "acdream",
+    cell_origin: CellOriginOpt = None,
+    cell_rotation: CellRotationOpt = "1,0,0,0",
+    lit_varying: LitVaryingOpt = "vLit",
     tolerance: Annotated[
         float, typer.Option(help="Largest |ΔY| that still matches (default one 8-bit step).")
     ] = 1 / 255,
@@ -601,10 +604,14 @@ def _diff_captures(path_a: str, path_b: str, frame: int | None, as_json: bool) -
 def explain(
     capture_file: Annotated[str, typer.Argument(metavar="CAPTURE", help="A cdb log.")],
     wall: Annotated[str, typer.Option("--wall", "-w", help="The wall, e.g. c0100/w3 (see aclight eval).")],
-    engine: Annotated[str, typer.Option("--engine", "-e", callback=_Choices.engine, help="The engine.")] = "acdream",
+    engine: Annotated[str, typer.Option("--engine", "-e", callback=_Choices.engine_or_import,
+                                        help="The engine, or " + RENDERDOC_HELP + ".")] = "acdream",
     scene: SceneOpt = None,
     frame: FrameOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON document on stdout.")] = False,
+    cell_origin: CellOriginOpt = None,
+    cell_rotation: CellRotationOpt = "1,0,0,0",
+    lit_varying: LitVaryingOpt = "vLit",
     diffuse_val: DiffuseOpt = 1.0,
     quantize: QuantizeOpt = True,
     fix_d1: FixD1Opt = None,
@@ -620,7 +627,10 @@ def explain(
     from .evaluate import EvaluateError
 
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
-    capture, evaluation, diagnostics, _ = _evaluation(capture_file, scene, frame, [engine], options)
+    capture, evaluation, diagnostics, _ = _evaluation(capture_file, scene, frame, [engine], options, "exact",
+                                                      _placement(cell_origin, cell_rotation), lit_varying)
+    if engine.startswith("renderdoc:"):
+        engine = "renderdoc"
     try:
         expl = evaluation.explain(wall, engine)
     except (EvaluateError, ChoiceError) as exc:

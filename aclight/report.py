@@ -405,6 +405,12 @@ def explain_view(expl, refs_label) -> Group:
         items.append(family_table(expl, refs_label))
         items.append(Text(f"vertices under {expl.light_set}: {expl.leak_source} (pick another with --leak)",
                           style="yellow"))
+    elif expl.light_set in ("imported", "unknown"):  # acdream's own output (§10)
+        items.append(Text(
+            f"{expl.leak_source}: total and on screen are acdream's exported lit; "
+            + ("the light terms are the acdream model's for the set acdream bound"
+               if expl.light_set == "imported" else "no light set exported, so no light terms"),
+            style="yellow"))
     elif expl.leak_source:
         items.append(Text(f"light set {expl.light_set}: {expl.leak_source}", style="yellow"))
     table = Table(header_style="bold", show_lines=False)

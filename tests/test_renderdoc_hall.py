@@ -183,3 +183,38 @@ def test_walls_from_the_export_for_a_capture_without_geometry(tmp_path):
         assert math.isclose(a["a_luminance"], b["a_luminance"], abs_tol=2e-4)
         # the same lit; only the triangles' area weights move with the 5-decimal positions
         np.testing.assert_allclose(a["b_rgb"], b["b_rgb"], atol=1e-6)
+
+
+def test_explain_names_the_lights_acdream_bound():
+    result = run("explain", HALL, "--wall", "c0100/w5", "--engine", SPEC)
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.stdout.split())
+    assert "acdream's exported lit" in text and "the set acdream bound" in text
+    for name in ("S0", "S2", "D0", "D1"):
+        assert f"{name} (F" in result.stdout
+    assert "S5 (F" not in result.stdout  # in retail's sum and the cell's set, not in the player's
+    doc = json.loads(run("explain", "--json", HALL, "--wall", "c0100/w5", "--engine", SPEC).stdout)
+    assert doc["engine"] == "renderdoc" and doc["light_set"] == "imported"
+
+
+def test_vertex_output_alone_matches_by_its_world_positions(tmp_path):
+    # acdream's vertex output carries vWorldPos (landblock space for a capture): with no
+    # vertex input, the cell's vertices are matched in that frame
+    from aclight.evaluate import evaluate_frame, scene_frame
+    from aclight.imports import renderdoc as rd
+    from aclight.parse import read_capture
+
+    frame, _ = scene_frame(read_capture(HALL))
+    cell = next(c for c in evaluate_frame(frame, ["retail"]).cells if c.cell.cell_id == 0xA9B40100)
+    head, rows = read_csv(FOLDER / "vs-out.csv")
+    idx = np.array([int(r[1]) for r in rows])
+    lx = head.index("vLit.x")
+    lit = np.array([r[lx:lx + 3] for r in rows])
+    out = tmp_path / "vs-out.csv"
+    rd.write_mesh_csv(out, {"gl_Position": np.ones((len(idx), 4)), "vWorldPos": cell.vertices.positions[idx],
+                            "vNormal": cell.vertices.normals[idx], "vLit": lit}, np.arange(len(idx)), idx)
+    world = json.loads(run("diff", "--json", HALL, "--b", f"renderdoc:{out}").stdout)
+    local = json.loads(run("diff", "--json", HALL, "--b", f"renderdoc:{FOLDER / 'vs-out.csv'},vsin={FOLDER / 'vs-in.csv'}").stdout)
+    # the same lit, stored as float32 here (RenderDoc's own precision) rather than 5 decimals
+    np.testing.assert_allclose([w["b_rgb"] for w in world["walls"]], [w["b_rgb"] for w in local["walls"]], atol=1e-6)
+    assert any("positions landblock" in d["message"] for d in world["diagnostics"])

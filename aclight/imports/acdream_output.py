@@ -197,13 +197,22 @@ def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: st
     if not candidates:
         ids = ", ".join(f"0x{c.cell.cell_id:08x}" for c in evaluation.cells)
         raise SpecError(f"cell=0x{spec.cell:08x} is not among the capture's cells ({ids})")
-    matches = []
-    for c in candidates:
-        local = np.array([v.position for v in c.cell.vertices], dtype=np.float64).reshape(-1, 3)
-        normals = np.array([v.normal for v in c.cell.vertices], dtype=np.float64).reshape(-1, 3)
-        matches.append(rd.match_to_cell(vs_out, local, normals, vs_in=vs_in, lit_varying=lit_varying,
-                                        cell_label=cell_label(c.cell.cell_id)))
-    counts = [int(m.matched.sum()) for m in matches]
+    # acdream's vertex input is cell-local; its vertex output's positions are world space
+    # (vWorldPos), which for a capture is landblock space: without the input, try both
+    frames = ("cell-local",) if vs_in is not None else ("cell-local", "landblock")
+    for frame in frames:
+        matches = []
+        for c in candidates:
+            if frame == "cell-local":
+                pos = np.array([v.position for v in c.cell.vertices], dtype=np.float64).reshape(-1, 3)
+                nrm = np.array([v.normal for v in c.cell.vertices], dtype=np.float64).reshape(-1, 3)
+            else:
+                pos, nrm = c.vertices.positions, c.vertices.normals
+            matches.append(rd.match_to_cell(vs_out, pos, nrm, vs_in=vs_in, lit_varying=lit_varying,
+                                            cell_label=cell_label(c.cell.cell_id)))
+        counts = [int(m.matched.sum()) for m in matches]
+        if max(counts):
+            break
     best = int(np.argmax(counts))
     if counts[best] == 0:
         raise SpecError(f"{vs_out.source}: no vertex matches any captured cell within"
@@ -217,7 +226,7 @@ def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: st
     notes.append((out_src, Diagnostic(
         line=None, severity="info", code="renderdoc-cell",
         message=f"{counts[best]} of {label}'s {len(cell.cell.vertices)} vertices matched"
-                f" (within {rd.MATCH_TOLERANCE_M * 1000:g} mm, then by normal)")))
+                f" (within {rd.MATCH_TOLERANCE_M * 1000:g} mm, then by normal; positions {frame})")))
 
     rows, set_notes = _bound_rows(spec, evaluation)
     notes += set_notes
