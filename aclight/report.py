@@ -286,6 +286,8 @@ def eval_table(evaluation, engines: Sequence[str], source: str) -> Table:
         "swatch: mean colour before texture; number: luminance Y; % : vertices with a"
         " saturated channel"
     )
+    if any(b.range is not None for name in engines for b in per_engine[name].values()):
+        table.caption += "; lo…hi: darkest and brightest over every light set D-2 may have leaked"
     table.caption_justify = "left"
     return table
 
