@@ -253,18 +253,17 @@ def parse_mesh_csv(text: str, source: str = "<text>") -> MeshExport:
         if x == "--":
             skipped.add(number, "restart", "primitive restart (IDX '--'); row skipped", "warning")
             continue
-        try:
-            vi = int(v)
-        except ValueError:
-            skipped.add(number, "bad-index", f"column {header[vtx_col]!r}: {_clip(v)!r} is not an"
-                        " integer; row skipped")
+        indices = []
+        for text, col in ((v, vtx_col), (x, idx_col)):
+            try:
+                indices.append(int(text))
+            except ValueError:
+                skipped.add(number, "bad-index", f"column {header[col]!r}: {_clip(text)!r} is not an"
+                            " integer; row skipped")
+                break
+        if len(indices) < 2:
             continue
-        try:
-            xi = int(x)
-        except ValueError:
-            skipped.add(number, "bad-index", f"column {header[idx_col]!r}: {_clip(x)!r} is not an"
-                        " integer; row skipped")
-            continue
+        vi, xi = indices
         try:
             values = [_number(f[c]) for c in value_cols]
         except ValueError:
