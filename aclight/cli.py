@@ -317,7 +317,8 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
     """Parse, assemble the scene, evaluate, compute retail's colours by ``method``: the one
     pipeline eval, diff and explain share. An engine given as ``renderdoc:…`` is acdream's
     own output (§10), joined to the cell it draws. Returns (capture, evaluation,
-    diagnostics, choice)."""
+    diagnostics, choice, imported): ``imported`` the (file, diagnostic) pairs about the
+    export's own files."""
     from .auto import apply_method
     from .evaluate import EvaluateError, evaluate_frame, scene_frame
     from .imports import acdream_output as ado
@@ -359,18 +360,12 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
     except ChoiceError as exc:  # a --leak member this scene does not have
         raise fail(str(exc), EXIT_USAGE) from None
     diagnostics = list(capture.diagnostics) + list(notes) + list(evaluation.diagnostics)
-    global _IMPORTED
-    _IMPORTED = list(imported_notes)
     if not any(c.geometry.walls for c in evaluation.cells):
         _print_found(capture.source, diagnostics)
         raise fail(f"{capture.source}: no cell with a wall to light ({len(evaluation.cells)} usable cells;"
                    " bake_vertices.cdb needs $t13/$t14 for the triangles)", EXIT_INPUT)
     evaluation, choice = apply_method(evaluation, method)  # only once there is a wall to show
-    return capture, evaluation, diagnostics, choice
-
-
-_IMPORTED: list = []
-"""(file, diagnostic) pairs about acdream's exports, from the last ``_evaluation``."""
+    return capture, evaluation, diagnostics, choice, list(imported_notes)
 
 
 def _method_doc(choice) -> dict:
@@ -419,7 +414,7 @@ def eval_command(
 
     engines = engine or _engine_names()
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
-    capture, evaluation, diagnostics, choice = _evaluation(capture_file, scene, frame, engines, options, method)
+    capture, evaluation, diagnostics, choice, _ = _evaluation(capture_file, scene, frame, engines, options, method)
     truths = evaluation.ground_truth() if "retail" in engines else ()
     if as_json:
         walls = [
@@ -512,10 +507,9 @@ def diff(
         raise fail("diff takes one capture (engines) or two (their lights)", EXIT_USAGE)
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     placement = _placement(cell_origin, cell_rotation)
-    capture, evaluation, diagnostics, choice = _evaluation(captures[0], scene, frame, [a, b], options, method,
-                                                           placement, lit_varying)
-    imported = b.startswith("renderdoc:")
-    if imported:
+    capture, evaluation, diagnostics, choice, imported_notes = _evaluation(
+        captures[0], scene, frame, [a, b], options, method, placement, lit_varying)
+    if b.startswith("renderdoc:"):
         b = "renderdoc"
     ba, bb = evaluation.brightness(a), evaluation.brightness(b)
     comparisons = compare(ba, bb, tolerance=tolerance)
@@ -557,7 +551,7 @@ def diff(
             "summary": {"walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined)},
             "leaked_set": "; ".join(leak) or None,
             "diagnostics": [d.model_dump(mode="json") for d in diagnostics]
-            + [{**d.model_dump(mode="json"), "source": src} for src, d in _IMPORTED],
+            + [{**d.model_dump(mode="json"), "source": src} for src, d in imported_notes],
         }
         _json_dump(_dumps(doc))
     else:
@@ -566,17 +560,12 @@ def diff(
         out.print(report.diff_summary(comparisons, a, b))
         for line in leak:
             out.print(report.note(line, style="yellow"))
-        for src, d in _IMPORTED:
+        for src, d in imported_notes:
             if d.severity == "info":
                 out.print(report.note(f"{src}: {d.message}", style="cyan"))
         _print_choice(choice, explain_method)
         _print_found(capture.source, diagnostics)
-    for src, d in _IMPORTED:
-        if d.severity != "info":
-            err.print(report.diagnostic_line(src, d), markup=False, soft_wrap=True)
-    if imported and any(d.severity == "error" for _, d in _IMPORTED):
-        # what could be matched was compared and shown; the export itself is damaged
-        raise fail("acdream's RenderDoc export could not all be used: see the errors above", EXIT_INPUT)
+    _finish_imported(imported_notes)  # what could be matched was compared and shown
     if differ:
         raise typer.Exit(EXIT_FINDINGS)
 
@@ -627,8 +616,8 @@ def explain(
     from .evaluate import EvaluateError
 
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
-    capture, evaluation, diagnostics, _ = _evaluation(capture_file, scene, frame, [engine], options, "exact",
-                                                      _placement(cell_origin, cell_rotation), lit_varying)
+    capture, evaluation, diagnostics, _, imported_notes = _evaluation(
+        capture_file, scene, frame, [engine], options, "exact", _placement(cell_origin, cell_rotation), lit_varying)
     if engine.startswith("renderdoc:"):
         engine = "renderdoc"
     try:
@@ -637,7 +626,26 @@ def explain(
         raise fail(str(exc), EXIT_USAGE) from None
     if as_json:
         _json_dump(expl.model_dump_json())
-        return
+    else:
+        _print_explain(evaluation, expl)
+        _print_found(capture.source, diagnostics)
+    _finish_imported(imported_notes)
+
+
+def _finish_imported(imported_notes) -> None:
+    """The export's own problems on stderr, with their files; exit 3 when any is an error
+    (what could be matched has been shown by then)."""
+    from . import report
+
+    for src, d in imported_notes:
+        if d.severity != "info":
+            err.print(report.diagnostic_line(src, d), markup=False, soft_wrap=True)
+    if any(d.severity == "error" for _, d in imported_notes):
+        raise fail("acdream's RenderDoc export could not all be used: see the errors above", EXIT_INPUT)
+
+
+def _print_explain(evaluation, expl) -> None:
+    from . import report
 
     def label(ref) -> str:
         if ref is None:
@@ -647,7 +655,6 @@ def explain(
         return what if light is None else f"{what} (F {light.falloff:g}, I {light.intensity:g})"
 
     out.print(report.explain_view(expl, label))
-    _print_found(capture.source, diagnostics)
 
 
 @app.command()

@@ -661,7 +661,7 @@ def compare(
             lo_b, hi_b = (rb.range.min, rb.range.max) if rb.range else (rb.luminance,) * 2
             spread = (lo_b - hi_a, hi_b - lo_a)
             if ra.range is not None:
-                rgb_a, y_a, member_a = _nearest(ra.range, (lo_b + hi_b) / 2 if rb.range is None else rb.luminance)
+                rgb_a, y_a, member_a = _nearest(ra.range, rb.luminance)
             if rb.range is not None:
                 rgb_b, y_b, member_b = _nearest(rb.range, y_a)
         delta = np.subtract(rgb_b, rgb_a)

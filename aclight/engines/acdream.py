@@ -36,6 +36,7 @@ from .base import (
     LightSetFamily,
     Options,
     VertexArrays,
+    ambient_as_byte,
     unit_normals,
     vertex_diagnostics,
 )
@@ -297,7 +298,7 @@ def acdream_lighting(
 
     light_sums = np.einsum("ml,vlc->mvc", counts, terms)  # (M, V, 3)
     used = np.minimum(light_sums, 1.0) if fix_d1 else light_sums
-    ambient = env.ambient if not options.ambient_byte else np.trunc(255.0 * env.ambient + 0.5) / 255.0
+    ambient = ambient_as_byte(env.ambient) if options.ambient_byte else env.ambient
     take_sun = not fix_d4 and env.sunlight_valid
     sun = sun_term(n_hat, env.sunlight_color, env.sunlight) if take_sun else np.zeros((len(positions), 3))
     sun[undefined] = np.nan
