@@ -443,6 +443,26 @@ def eval_command(
         _print_found(capture.source, diagnostics)
 
 
+def _steps_tolerance(value: float) -> float:
+    """--tolerance in 8-bit steps; finite, ≥ 0; a luminance fraction (the old unit) is
+    refused with the conversion."""
+    import math
+
+    if not math.isfinite(value) or value < 0:
+        raise typer.BadParameter(f"{value!r}: the tolerance is a finite number of 8-bit steps, ≥ 0")
+    if 0 < value < 0.05:
+        raise typer.BadParameter(
+            f"{value!r} looks like a luminance fraction: the tolerance is in 8-bit steps now"
+            f" ({value!r} of luminance is --tolerance {value * 255:.3g})")
+    return value
+
+
+def _place_doc(place) -> dict:
+    """Where a wall is, as the eval and diff contracts give it."""
+    return {"label": place.label, "centroid": list(place.centroid), "centroid_local": list(place.centroid_local),
+            "normal": list(place.normal), "area": place.area}
+
+
 def _range_doc(r) -> dict:
     """A wall's range over a light-set family, as the eval and diff contracts give it."""
     return {
@@ -479,8 +499,9 @@ def diff(
     cell_rotation: CellRotationOpt = "1,0,0,0",
     lit_varying: LitVaryingOpt = "vLit",
     tolerance: Annotated[
-        float, typer.Option(help="Largest |ΔY| that still matches (default one 8-bit step).")
-    ] = 1 / 255,
+        float, typer.Option(callback=lambda v: _steps_tolerance(v),
+                            help="8-bit steps: the largest ΔY, and channel Δ once brightness matches, that still match.")
+    ] = 1.0,
     scene: SceneOpt = None,
     frame: FrameOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON document on stdout.")] = False,
@@ -498,7 +519,10 @@ def diff(
 ) -> None:
     """Wall by wall, engine b against engine a; exit 1 when any wall differs."""
     from . import report
-    from .evaluate import compare, difference_causes
+    from rich.text import Text
+
+    from .evaluate import CAUSES, compare, difference_causes, group_causes
+    from .report import STEP
 
     if len(captures) == 2:
         _diff_captures(captures[0], captures[1], frame, as_json)
@@ -512,18 +536,21 @@ def diff(
     if b.startswith("renderdoc:"):
         b = "renderdoc"
     ba, bb = evaluation.brightness(a), evaluation.brightness(b)
-    comparisons = compare(ba, bb, tolerance=tolerance)
+    comparisons = compare(ba, bb, tolerance=tolerance * STEP)
     by_a, by_b = {x.wall: x for x in ba}, {x.wall: x for x in bb}
     causes = {
         c.wall: difference_causes(evaluation, c.wall, a, b, c)
         for c in comparisons
         if c.verdict != "matches"
     }
+    groups = group_causes(causes)
+    places = evaluation.places()
     differ = [c for c in comparisons if c.verdict not in ("matches", "undetermined")]
     undetermined = [c for c in comparisons if c.verdict == "undetermined"]
     leak = [d.message for d in evaluation.diagnostics if d.code == "d2-leaked-set"]
     if as_json:
         def wall_doc(c) -> dict:
+            place = places[c.wall]
             doc = {
                 "cell_id": by_a[c.wall].cell_id, "wall": c.wall,
                 "a_rgb": list(c.reference_rgb), "b_rgb": list(c.rgb),
@@ -531,7 +558,13 @@ def diff(
                 "delta_luminance": c.delta_luminance,
                 "delta_max_channel": c.delta_max_channel,
                 "hue_shift_deg": c.hue_shift_deg, "verdict": c.verdict,
-                "why": list(causes.get(c.wall, ())),
+                "why": [x.text for x in causes.get(c.wall, ())],
+                "verdicts": list(c.verdicts),
+                "delta_rgb_steps": list(c.delta_rgb_steps), "colour_offset_steps": c.colour_offset_steps,
+                "delta_e2000": c.delta_e2000, "a_hue_deg": c.hue_a_deg, "b_hue_deg": c.hue_b_deg,
+                "a_chroma": c.chroma_a, "b_chroma": c.chroma_b,
+                "causes": [x.model_dump(mode="json") for x in causes.get(c.wall, ())],
+                **_place_doc(place),
             }
             if by_b[c.wall].range is not None:
                 doc["range"] = _range_doc(by_b[c.wall].range)
@@ -546,9 +579,15 @@ def diff(
 
         doc = {
             "source": capture.source, "frame": evaluation.frame.index, "a": a, "b": b,
-            "tolerance": tolerance, "method": _method_doc(choice),
+            "tolerance": tolerance * STEP, "tolerance_steps": tolerance, "method": _method_doc(choice),
             "walls": [wall_doc(c) for c in comparisons],
-            "summary": {"walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined)},
+            "summary": {
+                "walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined),
+                "by_cause": [
+                    {"cause": code, "walls": walls, "what": CAUSES[code][0], "fix": CAUSES[code][1]}
+                    for code, walls in groups
+                ],
+            },
             "leaked_set": "; ".join(leak) or None,
             "diagnostics": [d.model_dump(mode="json") for d in diagnostics]
             + [{**d.model_dump(mode="json"), "source": src} for src, d in imported_notes],
@@ -556,7 +595,14 @@ def diff(
         _json_dump(_dumps(doc))
     else:
         rows = [(c, by_a[c.wall], by_b[c.wall]) for c in comparisons]
-        out.print(report.diff_table(rows, causes, a, b, capture.source, tolerance))
+        out.print(Text(f"{b} against {a} — {capture.source} (tolerance {tolerance:g} step of Y and of"
+                       " each channel)", style="bold"))
+        out.print(report.diff_table(rows, a, b, places))
+        out.print(report.diff_legend(a, b, any(x.range is not None for x in (*ba, *bb))))
+        details = report.diff_details(rows, causes, places)
+        if details.plain:
+            out.print(details)
+        out.print(report.diff_changes(groups, CAUSES))
         out.print(report.diff_summary(comparisons, a, b))
         for line in leak:
             out.print(report.note(line, style="yellow"))

@@ -42,7 +42,9 @@ from aclight.schemas import (
 )
 
 RGB = tuple[float, float, float]
-Verdict = Literal["blown out", "too dark", "hue shifted", "matches", "undefined", "undetermined"]
+Verdict = str
+"""One of "blown out", "too dark", "hue shifted", "matches", "undefined", "undetermined", or
+a brightness verdict and "hue shifted" joined by ", " ("too dark, hue shifted")."""
 
 # ----------------------------------------------------------------------------- tolerances
 
@@ -65,9 +67,9 @@ no wall and adds nothing to any mean (it would weigh nothing anyway)."""
 SATURATED = 1.0 - 1e-6
 """§8: a channel at or above 1 − 1e-6 counts as saturated (float rounding of a clamp)."""
 
-HUE_SHIFT_DEG = 2.0
-"""``compare``'s default hue tolerance: one byte step moves a dim 0.2 grey by at most
-~0.9°, while the orange and cream torches of §9 are ~14° apart."""
+DARK_FOR_CHROMA = 1 / 255
+"""Below one 8-bit step of luminance a colour has no chromaticity to compare after
+brightness is matched: its channels are compared as they are."""
 
 QUATERNION_NORM_TOLERANCE = 1e-3
 """A placement quaternion further than this from unit length is normalised and reported:
@@ -571,13 +573,14 @@ class WallComparison(Model):
 
     delta_max_channel     : Δ of the wall's largest channel (§8's "largest channel").
     largest_channel_delta : the signed per-channel Δ of largest magnitude, and its channel.
-    hue_shift_deg         : the angle between the two mean RGB vectors, in degrees: 0 for
-                            the same chromaticity at any brightness; NaN when either is black.
-    reference_rgb, rgb    : the two mean colours compared. Where a side's light set is a
-                            family (D-2), the member of that side nearest the other in Y.
-    reference_member, member : that member's name on each side (None: no family).
-    delta_luminance_range : ΔY's range over every member of the families (None: no family).
-    undetermined_by       : the family that leaves the verdict open ("D-2"), else None.
+    hue_shift_deg         : b's CIELAB hue angle minus a's, degrees in (−180, 180] (§8);
+                            NaN when either is a near-grey (chroma below 2).
+    delta_rgb_steps       : (ΔR, ΔG, ΔB) in 8-bit steps.
+    colour_offset_steps   : the largest channel Δ once a is scaled to b's luminance, in
+                            steps: what no change of brightness explains.
+    delta_e2000           : CIEDE2000 of the two colours read as sRGB (1 ≈ just noticeable).
+    hue_a_deg, hue_b_deg, chroma_a, chroma_b : CIELAB (D65) hue angle and chroma C*ab.
+    verdicts              : the verdict's parts ("too dark", "hue shifted").
     """
 
     wall: str
@@ -597,15 +600,24 @@ class WallComparison(Model):
     member: str | None = None
     delta_luminance_range: tuple[float, float] | None = None
     undetermined_by: str | None = None
+    verdicts: tuple[str, ...] = ()
+    delta_rgb_steps: RGB | None = None
+    colour_offset_steps: float | None = None
+    delta_e2000: float | None = None
+    hue_a_deg: float | None = None
+    hue_b_deg: float | None = None
+    chroma_a: float | None = None
+    chroma_b: float | None = None
 
 
-def hue_angle_deg(a: ArrayLike, b: ArrayLike) -> float:
-    """Angle between two RGB vectors, degrees (NaN if either has zero length)."""
+def colour_offset(a: ArrayLike, b: ArrayLike) -> float:
+    """The largest |b_k − a_k·(Y_b/Y_a)|: how far b's colour is from a's once a is scaled
+    to b's luminance (a change of brightness alone gives 0). With a darker than
+    ``DARK_FOR_CHROMA``, max |b_k − a_k|. Same units as the inputs."""
     u, v = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
-    if not (nu > 0 and nv > 0):
-        return math.nan
-    return float(np.degrees(np.arccos(np.clip(u @ v / (nu * nv), -1.0, 1.0))))
+    ya, yb = luminance(u), luminance(v)
+    scaled = u * (yb / ya) if ya >= DARK_FOR_CHROMA else u
+    return float(np.abs(v - scaled).max())
 
 
 def _by_wall(results: Sequence[WallBrightness] | Mapping[str, WallBrightness]) -> dict[str, WallBrightness]:
@@ -618,7 +630,6 @@ def compare(
     a_results: Sequence[WallBrightness] | Mapping[str, WallBrightness],
     b_results: Sequence[WallBrightness] | Mapping[str, WallBrightness],
     tolerance: float = 1 / 255,
-    hue_tolerance_deg: float = HUE_SHIFT_DEG,
 ) -> tuple[WallComparison, ...]:
     """Walls of engine b against the same walls of reference a, in a's order.
 
@@ -633,10 +644,14 @@ def compare(
     else:
       "blown out"   ΔY > tolerance;
       "too dark"    ΔY < −tolerance;
-      "hue shifted" some channel moves by more than ``tolerance`` and the hue angle
-                    exceeds ``hue_tolerance_deg``;
-      "matches"     otherwise (1/255: one byte step of the retail pipeline).
+    and, with either of those or alone (§8: verdicts judge colour):
+      "hue shifted" the colours differ by more than ``tolerance`` in some channel once
+                    brightness is matched (``colour_offset``): a Y that matches with a
+                    colour that does not is never "matches";
+      "matches"     none of these (1/255: one byte step of the retail pipeline).
+    CIEDE2000 and the CIELAB hue angles are reported beside (``aclight.colour``).
     """
+    from aclight.colour import colour_difference
     a, b = _by_wall(a_results), _by_wall(b_results)
     missing_b = [w for w in a if w not in b]
     missing_a = [w for w in b if w not in a]
@@ -667,27 +682,29 @@ def compare(
         delta = np.subtract(rgb_b, rgb_a)
         big = int(np.nanargmax(np.abs(delta))) if not np.isnan(delta).all() else 0
         d_y = y_b - y_a
-        hue = hue_angle_deg(rgb_a, rgb_b)
-        verdict: Verdict
+        verdicts: list[str] = []
         undetermined_by = None
+        offset = colour_offset(rgb_a, rgb_b) if not np.isnan(delta).any() else math.nan
         if np.isnan(delta).any() or (spread is not None and np.isnan(spread).any()):
-            verdict = "undefined"
-        elif spread is not None:
-            if spread[0] > tolerance:
-                verdict = "blown out"
-            elif spread[1] < -tolerance:
-                verdict = "too dark"
-            else:  # some member lands within the tolerance of the other side
-                verdict = "undetermined"
-                undetermined_by = (ra.range or rb.range).family  # type: ignore[union-attr]
-        elif d_y > tolerance:
-            verdict = "blown out"
-        elif d_y < -tolerance:
-            verdict = "too dark"
-        elif np.abs(delta).max() > tolerance and hue > hue_tolerance_deg:
-            verdict = "hue shifted"
+            verdicts.append("undefined")
         else:
-            verdict = "matches"
+            low, high = spread if spread is not None else (d_y, d_y)
+            if low > tolerance:
+                verdicts.append("blown out")
+            elif high < -tolerance:
+                verdicts.append("too dark")
+            elif spread is not None:  # some member lands within the tolerance of the other side
+                verdicts.append("undetermined")
+                undetermined_by = (ra.range or rb.range).family  # type: ignore[union-attr]
+            if undetermined_by is None and offset > tolerance:
+                verdicts.append("hue shifted")
+            if not verdicts:
+                verdicts.append("matches")
+        verdict = ", ".join(verdicts)
+        shown_a = np.clip(np.asarray(rgb_a, dtype=np.float64), 0.0, 1.0)
+        shown_b = np.clip(np.asarray(rgb_b, dtype=np.float64), 0.0, 1.0)
+        cd = colour_difference(tuple(shown_a), tuple(shown_b))
+        hue = cd.hue_shift_deg
         out.append(WallComparison(
             wall=name, reference=ra.engine, engine=rb.engine,
             reference_luminance=y_a, luminance=y_b, delta_luminance=d_y,
@@ -696,7 +713,10 @@ def compare(
             hue_shift_deg=hue, verdict=verdict,
             reference_rgb=_rgb(rgb_a), rgb=_rgb(rgb_b), reference_member=member_a, member=member_b,
             delta_luminance_range=None if spread is None else (float(spread[0]), float(spread[1])),
-            undetermined_by=undetermined_by,
+            undetermined_by=undetermined_by, verdicts=tuple(verdicts),
+            delta_rgb_steps=_rgb(delta * 255.0), colour_offset_steps=offset * 255.0,
+            delta_e2000=cd.delta_e2000, hue_a_deg=cd.hue_a_deg, hue_b_deg=cd.hue_b_deg,
+            chroma_a=cd.chroma_a, chroma_b=cd.chroma_b,
         ))
     return tuple(out)
 
@@ -888,6 +908,62 @@ def ground_truth(cell: Cell, result: EngineResult) -> GroundTruth:
 # ----------------------------------------------------------------------------- one frame
 
 
+FLOOR_COSINE = math.cos(math.radians(45.0))
+"""A wall whose normal is within 45° of +z is a floor (of −z, a ceiling); the rest face a
+compass direction: authored surfaces are level or upright, so 45° splits them unambiguously."""
+
+COMPASS = ("north", "east", "south", "west")
+"""§8: landblock +y is north, +x east."""
+
+
+class WallPlace(Model):
+    """Where a wall is, so a person can find it in a renderer (§8).
+
+    label          : "floor", "ceiling", or the compass direction its face looks toward
+                     ("north": the normal points +y, so it is the room's south wall, seen
+                     facing north).
+    centroid       : area-weighted centroid, landblock space (m).
+    centroid_local : the same in the cell's frame (m).
+    normal         : unit normal, landblock space (the authored side: into the room).
+    area           : m².
+    """
+
+    wall: str
+    cell_id: int
+    label: str
+    centroid: RGB
+    centroid_local: RGB
+    normal: RGB
+    area: float
+
+
+def wall_label(normal: ArrayLike) -> str:
+    """floor / ceiling / north / east / south / west from a landblock-space normal."""
+    n = np.asarray(normal, dtype=np.float64)
+    if not np.isfinite(n).all() or not n.any():
+        return "unknown"
+    n = n / np.linalg.norm(n)
+    if n[2] >= FLOOR_COSINE:
+        return "floor"
+    if n[2] <= -FLOOR_COSINE:
+        return "ceiling"
+    angle = math.degrees(math.atan2(n[0], n[1])) % 360.0  # 0 north, 90 east
+    return COMPASS[int(((angle + 45.0) % 360.0) // 90.0)]
+
+
+def wall_place(wall: Wall, local_positions: ArrayLike, transform: RigidTransform) -> WallPlace:
+    pos = np.asarray(local_positions, dtype=np.float64).reshape(-1, 3)
+    centres = pos[wall.triangles].mean(axis=1)
+    weights = wall.triangle_areas
+    local = (weights[:, None] * centres).sum(axis=0) / weights.sum()
+    normal = transform.vectors_to_landblock(wall.normal)
+    return WallPlace(
+        wall=wall.name, cell_id=wall.cell_id, label=wall_label(normal),
+        centroid=_rgb(transform.points_to_landblock(local)), centroid_local=_rgb(local),
+        normal=_rgb(normal), area=wall.area,
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class CellEvaluation:
     cell: Cell
@@ -895,6 +971,12 @@ class CellEvaluation:
     vertices: VertexArrays
     results: Mapping[str, EngineResult]
     brightness: Mapping[str, tuple[WallBrightness, ...]]
+
+    @property
+    def places(self) -> tuple[WallPlace, ...]:
+        """Where each wall is (label, centroid, normal, area), in wall order."""
+        local = np.array([v.position for v in self.cell.vertices], dtype=np.float64).reshape(-1, 3)
+        return tuple(wall_place(w, local, self.vertices.transform) for w in self.geometry.walls)
 
     def wall(self, name: str) -> Wall:
         for w in self.geometry.walls:
@@ -934,17 +1016,39 @@ class FrameEvaluation:
     def sampled(self, engine: str, k: int) -> tuple[WallBrightness, ...]:
         return tuple(b for c in self.cells for b in c.sampled(engine, k))
 
+    def places(self) -> dict[str, WallPlace]:
+        """Every wall's place, by wall name."""
+        return {p.wall: p for c in self.cells for p in c.places}
+
     def find_wall(self, name: str) -> tuple[CellEvaluation, Wall]:
+        """A wall by its name (``c0100/w3``), its label (``c0100/north``, ``c0100/floor``),
+        with the cell as its low 16 bits or its full id (``ca9b40100/w3``,
+        ``0xA9B40100/north``), in any case. An unknown or ambiguous name raises an
+        ``EvaluateError`` listing the valid walls."""
+        wanted = name.strip().lower()
+        cell_part, _, wall_part = wanted.rpartition("/")
+        cell_part = cell_part.removeprefix("0x").removeprefix("c")
+        places = {p.wall: p for c in self.cells for p in c.places}
+        hits = []
         for c in self.cells:
+            ids = {f"{c.cell.cell_id & 0xFFFF:04x}", f"{c.cell.cell_id:08x}"}
+            if cell_part and cell_part not in ids:
+                continue
             for w in c.geometry.walls:
-                if w.name == name:
-                    return c, w
-        names = [w.name for c in self.cells for w in c.geometry.walls]
+                if wall_part in (f"w{w.number}", places[w.name].label) or wanted == w.name.lower():
+                    hits.append((c, w))
+        if len(hits) == 1:
+            return hits[0]
+        listing = ", ".join(f"{w.name} ({places[w.name].label})" for c in self.cells for w in c.geometry.walls)
+        if hits:
+            shown = ", ".join(f"{w.name}" for _, w in hits)
+            raise EvaluateError(f"wall {name!r} is ambiguous: {shown} (name one by number)")
         import difflib
 
+        names = [w.name for c in self.cells for w in c.geometry.walls]
         close = difflib.get_close_matches(name, names, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise EvaluateError(f"no wall {name!r} in frame {self.frame.index}{hint}")
+        raise EvaluateError(f"no wall {name!r} in frame {self.frame.index}{hint} (walls: {listing})")
 
     def explain(self, wall: str, engine: str, member: str | None = None) -> WallExplanation:
         """One wall under one engine. Where the engine's light set is a family (D-2), every
@@ -1168,13 +1272,50 @@ def member_view(result: EngineResult, member: str | None) -> tuple[NDArray[np.fl
     return result.family.contributions(m), result.family.lit[m]
 
 
+class Cause(Model):
+    """One reason a wall differs, in the models' terms: ``code`` names the mechanism
+    (``CAUSES`` says what in acdream produces it and what fixes it); ``text`` is the
+    wall's own detail (which lights, how many vertices)."""
+
+    code: str
+    text: str
+
+
+CAUSES: dict[str, tuple[str, str]] = {
+    "d2-light-set": ("the shell reads another draw's light set (D-2)", "bind the cell's own light set (Fix D-2)"),
+    "sphere8-misses": ("the design note's 8 lights at the cell's sphere leave out lights that reach these walls",
+                       "bind the whole pool, as Fix D shipped"),
+    "pool-misses": ("acdream's light pool (viewer light, ≤ 7 dynamic, ≤ 40 static) leaves out lights retail sums",
+                    "let the pool hold every light retail's lists do"),
+    "bound-misses": ("the light set acdream bound (RenderDoc) lacks lights retail sums here",
+                     "bind every pool light that reaches the cell"),
+    "adds-lights": ("acdream sums lights that retail does not at these walls",
+                    "check those lights' lists and ranges (retail: 8 hardware slots, 1.5·F; bake 1.3·F)"),
+    "d1-unclamped": ("the light sum is not clamped on its own (D-1): a vertex above 1 pulls its triangles up",
+                     "clamp the sum per vertex, min(Σp, 1) (Fix D-1)"),
+    "fragment-clamp": ("lit passes 1 and is clamped per fragment after interpolation, where retail saturates"
+                       " each vertex before (§8)", "saturate lit per vertex, before it is interpolated"),
+    "d4-sun": ("the shell adds the sun (D-4)", "draw the shell in ENVCELL mode: no sun indoors"),
+    "d3-object-mode": ("static lights take OBJECT mode's max(0, N̂·D), not the wrap (D-3)",
+                       "use the wrap term for the EnvCell shell (ENVCELL mode)"),
+    "set-not-exported": ("acdream's light set was not exported, so its lights cannot be named",
+                         "add lightset=FILE (and lights=FILE) to the renderdoc: spec"),
+    "terms": ("the same lights, with terms that differ (normalised normals, m, the ambient byte)",
+              "compare the per-light terms: aclight explain --wall W"),
+    "undetermined": ("the capture cannot tell which light set the shell read (D-2)",
+                     "export the draw's light set from RenderDoc, or fix D-2"),
+}
+"""Each cause code: what in acdream produces it, and what fixes it (the summary's words)."""
+
+
 def difference_causes(
     evaluation: FrameEvaluation, wall: str, a: str, b: str, comparison: WallComparison | None = None
-) -> tuple[str, ...]:
-    """Why engine b's wall differs from engine a's, in the terms of the models: the lights
-    one sums and the other does not, and where b's clamps leave light above 1. Where a
-    side's set is a family, the members the comparison reports are the ones explained,
-    and an undetermined wall says what range the family spans."""
+) -> tuple[Cause, ...]:
+    """Why engine b's wall differs from engine a's, from the engines' decomposition: the
+    lights one sums and the other does not (and which set that came from), where b's lit
+    passes 1 before its fragment clamp, the sun, OBJECT mode. Where a side's set is a
+    family, the members the comparison reports are the ones explained, and an
+    undetermined wall says what range the family spans."""
     cell, w = evaluation.find_wall(wall)
     ra, rb = cell._result(a), cell._result(b)
     member_a = comparison.reference_member if comparison else None
@@ -1188,37 +1329,56 @@ def difference_causes(
         shown = [slot_label(refs[r].list, refs[r].index) for r in sorted(rows)]
         return ", ".join(shown[:6]) + (f" and {len(shown) - 6} more" if len(shown) > 6 else "")
 
-    causes = []
-    if comparison is not None and comparison.verdict == "undetermined":
+    causes: list[Cause] = []
+    if comparison is not None and comparison.undetermined_by is not None:
         family = cell.brightness[b if rb.family is not None else a]
-        wb = next(x for x in family if x.wall == wall)
+        wb = next(x for x in family if x.wall == w.name)
         if wb.range is not None:
-            causes.append(
+            causes.append(Cause(code="undetermined", text=(
                 f"{wb.range.family} range: {wb.range.min_member} … {wb.range.max_member}"
-                f" ({len(wb.range.members)} light sets)"
-            )
+                f" ({len(wb.range.members)} light sets)")))
         return tuple(causes)
     only_a = _reaching(contrib_a, vertices) - _reaching(contrib_b, vertices)
     only_b = _reaching(contrib_b, vertices) - _reaching(contrib_a, vertices)
-    if member_b is not None:
-        causes.append(f"nearest {rb.family.bug if rb.family else 'D-2'} set: {member_b}")
+    set_name = member_b if member_b is not None else rb.light_set_name
     if rb.light_set_name == "unknown":  # acdream's own output without its light set (§10)
-        causes.append("light set not exported (add lightset=FILE to name the lights acdream bound)")
+        causes.append(Cause(code="set-not-exported", text="light set not exported (add lightset=FILE)"))
     else:
         if only_a:
-            causes.append(f"misses {names(only_a)}")
+            code = ("d2-light-set" if set_name not in (None, "own:pool", "own:sphere8", "imported")
+                    else "sphere8-misses" if set_name == "own:sphere8"
+                    else "bound-misses" if set_name == "imported" else "pool-misses")
+            where = f" (set {set_name})" if code == "d2-light-set" else ""
+            causes.append(Cause(code=code, text=f"misses {names(only_a)}{where}"))
         if only_b:
-            causes.append(f"adds {names(only_b)}")
+            causes.append(Cause(code="adds-lights", text=f"adds {names(only_b)}"))
     # b's clamps are the ones a diff asks about: a fragment clamp that only cuts after
     # interpolation lets a vertex above 1 pull its whole triangle up (§8).
     if rb.fragment_clamp and lit_b is not None:
         over = (lit_b[vertices] > 1.0).any(axis=1)
         if over.any():
-            bug = " (D-1: light sum unclamped)" if rb.light_sum_cap is None else ""
-            causes.append(
-                f"lit > 1 at {int(over.sum())}/{len(vertices)} vertices, clamped after"
-                f" interpolation{bug}"
-            )
-    if len(causes) == (member_b is not None):
-        causes.append("same lights; terms differ (normalised normals, m, ambient byte)")
+            unclamped = rb.light_sum_cap is None
+            causes.append(Cause(
+                code="d1-unclamped" if unclamped else "fragment-clamp",
+                text=f"lit > 1 at {int(over.sum())}/{len(vertices)} vertices, clamped after interpolation"
+                     + (" (D-1: light sum unclamped)" if unclamped else ""),
+            ))
+    if rb.fragment_clamp and np.nan_to_num(rb.sun_term[vertices]).any():
+        causes.append(Cause(code="d4-sun", text="adds the sun (D-4)"))
+    reaches_static = any(not evaluation.lights.lights.is_dynamic[r] for r in _reaching(contrib_b, vertices))
+    if rb.fragment_clamp and evaluation.options.fix_d3 is False and reaches_static:
+        causes.append(Cause(code="d3-object-mode", text="static lights in OBJECT mode (D-3)"))
+    if not causes:
+        causes.append(Cause(code="terms", text="same lights; terms differ (normalised normals, m, ambient byte)"))
     return tuple(causes)
+
+
+def group_causes(causes: Mapping[str, Sequence[Cause]]) -> list[tuple[str, list[str]]]:
+    """(cause code, walls) for every cause, the most walls first: the diff's summary."""
+    walls: dict[str, list[str]] = {}
+    for wall, found in causes.items():
+        for c in found:
+            walls.setdefault(c.code, [])
+            if wall not in walls[c.code]:
+                walls[c.code].append(wall)
+    return sorted(walls.items(), key=lambda kv: (-len(kv[1]), list(CAUSES).index(kv[0])))

@@ -323,55 +323,128 @@ def verdict_text(c) -> str:
     return f"{c.verdict} ({c.undetermined_by})" if c.undetermined_by else c.verdict
 
 
-def diff_table(rows, causes: dict[str, tuple[str, ...]], a: str, b: str, source: str,
-               tolerance: float) -> Table:
-    """`rows`: (comparison, brightness under a, brightness under b) for each wall."""
-    table = Table(
-        title=f"{b} against {a} — {source} (tolerance {tolerance / STEP:g} step of Y)",
-        title_justify="left",
-        header_style="bold",
-    )
+def _shade(rgb, value: float, decimals: int = 3) -> Text:
+    """A swatch block in the colour itself, then the number in the terminal's own colour:
+    readable on dark and light backgrounds alike."""
+    out = swatch(rgb, with_numbers=False)
+    out.append(" ")
+    out.append_text(fixed(value, decimals))
+    return out
+
+
+def _wall_b_cell(comparison, b) -> Text:
+    """b's side of a diff row: the wall's value, or over a family its darkest…brightest."""
+    if b.range is not None:
+        out = swatch(b.range.min_rgb, with_numbers=False)
+        out.append_text(fixed(b.range.min, 3))
+        out.append("…", style="dim")
+        out.append_text(swatch(b.range.max_rgb, with_numbers=False))
+        out.append_text(fixed(b.range.max, 3))
+        return out
+    return _shade(comparison.rgb or b.mean_rgb, comparison.luminance)
+
+
+def diff_table(rows, a: str, b: str, places) -> Table:
+    """One row a wall, figures only, narrow enough for 80 columns; the prose (each wall's
+    detail, the causes) goes under it (``diff_details``, ``diff_changes``).
+    `rows`: (comparison, brightness under a, brightness under b); `places`: by wall."""
+    from rich import box
+
+    table = Table(box=box.SIMPLE_HEAD, header_style="bold", pad_edge=False, show_edge=False)
     table.add_column("wall", no_wrap=True)
+    table.add_column("faces", no_wrap=True)
     table.add_column(a, no_wrap=True)
     table.add_column(b, no_wrap=True)
-    table.add_column("ΔY", justify="right")
-    table.add_column("Δmax", justify="right")
-    table.add_column("hue°", justify="right")
-    table.add_column("verdict", no_wrap=True)
-    table.add_column("why", overflow="fold")
+    table.add_column("ΔY", justify="right", no_wrap=True)
+    table.add_column("ΔE00", justify="right", no_wrap=True)
+    table.add_column("verdict")
     for c, ba, bb in rows:
+        place = places.get(c.wall)
         table.add_row(
             c.wall,
-            brightness_cell(ba),
-            brightness_cell(bb),
+            place.label if place else "?",
+            _shade(c.reference_rgb or ba.mean_rgb, c.reference_luminance),
+            _wall_b_cell(c, bb),
             steps(c.delta_luminance),
-            steps(c.delta_max_channel),
-            fixed(c.hue_shift_deg, 1),
-            Text(verdict_text(c), style=VERDICT_STYLE[c.verdict]),
-            # an open verdict's reason is its range, shown in b's column and the footnote
-            "" if c.verdict in ("matches", "undetermined") else "; ".join(causes.get(c.wall, ())),
+            fixed(c.delta_e2000, 1),
+            Text(verdict_text(c), style=VERDICT_STYLE.get(c.verdicts[0] if c.verdicts else c.verdict, "")),
         )
-    table.caption = (
-        f"{a}, {b}: mean colour, luminance Y, % of vertices saturated. ΔY, Δmax: {b} − {a} in"
-        " 8-bit steps (luminance, largest channel); hue°: angle between the mean colours'"
-        " chromas. S3: static slot 3, D0: dynamic slot 0."
+    return table
+
+
+def diff_legend(a: str, b: str, families: bool) -> Text:
+    text = (
+        f"{a}, {b}: swatch and luminance Y of each wall's mean colour before texture."
+        f" ΔY: {b} − {a} in 8-bit steps; ΔE00: CIEDE2000 (1 ≈ just noticeable); faces: where"
+        " the wall's surface looks (floor, ceiling, or north/east/south/west: +y is north)."
     )
-    if any(c.verdict == "undetermined" for c, _, _ in rows):
-        table.caption += (
-            " lo…hi: the wall's Y over every light set D-2 may have leaked (darkest and brightest);"
-            " ΔY, Δmax there: to the set nearest retail. undetermined: retail lies within that range, so the capture cannot tell"
+    if families:
+        text += (
+            f" lo…hi: {b}'s Y over every light set D-2 may have leaked; ΔY, ΔE00 there: to the set"
+            " nearest retail. undetermined: retail lies inside that range, so the capture cannot tell"
             " (`aclight explain --wall W` lists the sets; `--leak SET` pins one)."
         )
-    table.caption_justify = "left"
-    return table
+    return Text(text, style="dim")
+
+
+def _signed(values, decimals: int = 1) -> str:
+    return " ".join(f"{v:+.{decimals}f}" if math.isfinite(v) else "NaN" for v in values)
+
+
+def diff_details(rows, causes, places) -> Text:
+    """Under the table, one entry a wall that does not match: where it is, ΔR ΔG ΔB in
+    steps, the CIELAB hue shift, and why, in the models' terms."""
+    out = Text()
+    for c, _, _ in rows:
+        if c.verdict == "matches":
+            continue
+        place = places.get(c.wall)
+        out.append(c.wall, style="bold")
+        if place is not None:
+            x, y, z = place.centroid
+            out.append(f" ({place.label}, at {x:.1f} {y:.1f} {z:.1f})", style="dim")
+        out.append(": ")
+        if c.delta_rgb_steps is not None:
+            out.append(f"ΔRGB {_signed(c.delta_rgb_steps)}")
+        if c.hue_shift_deg is not None and math.isfinite(c.hue_shift_deg):
+            out.append(f", hue {c.hue_shift_deg:+.1f}°")
+        if c.chroma_a is not None and c.chroma_b is not None and abs(c.chroma_b - c.chroma_a) >= 2.0:
+            out.append(f", chroma {c.chroma_a:.0f} → {c.chroma_b:.0f}")
+        found = causes.get(c.wall, ())
+        if found:
+            out.append("; " + "; ".join(x.text for x in found))
+        out.append("\n")
+    out.rstrip()
+    return out
+
+
+def diff_changes(groups, catalogue, undetermined_family: str | None = None) -> Group:
+    """What to change: the walls grouped by cause, most walls first, each with what in
+    acdream produces it and what fixes it (``aclight.evaluate.CAUSES``)."""
+    items: list = []
+    if not groups:
+        return Group()
+    items.append(Text("What to change", style="bold"))
+    for code, walls in groups:
+        what, fix = catalogue[code]
+        line = Text()
+        n = len(walls)
+        line.append(f"{n} wall{'s' if n != 1 else ''}: ", style="bold")
+        line.append(f"{what}: ")
+        line.append(fix, style="green")
+        shown = ", ".join(walls[:6]) + (f" and {n - 6} more" if n > 6 else "")
+        line.append(f" ({shown})", style="dim")
+        items.append(line)
+    return Group(*items)
 
 
 def diff_summary(comparisons, a: str, b: str) -> Text:
     counts: dict[str, int] = {}
     for c in comparisons:
-        counts[c.verdict] = counts.get(c.verdict, 0) + 1
+        for v in (c.verdicts or (c.verdict,)):
+            counts[v] = counts.get(v, 0) + 1
     open_ = counts.get("undetermined", 0)
-    differ = len(comparisons) - counts.get("matches", 0) - open_
+    differ = sum(1 for c in comparisons if c.verdict not in ("matches", "undetermined"))
     out = Text()
     out.append(f"{differ} of {len(comparisons)} walls differ", style="bold red" if differ else "bold green")
     parts = [f"{n} {v}" for v, n in sorted(counts.items()) if v != "undetermined"]

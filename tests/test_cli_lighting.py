@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from conftest import ROOT
 from typer.testing import CliRunner
 
@@ -75,7 +77,9 @@ def test_an_undetermined_wall_neither_fails_nor_silently_passes_the_gate():
     result = run("diff", HALL)
     doc = json.loads(run("diff", "--json", HALL).stdout)
     open_ = [w for w in doc["walls"] if w["verdict"] == "undetermined"]
-    assert doc["summary"] == {"walls": 24, "differ": 0, "undetermined": len(open_)} and open_
+    summary = {k: doc["summary"][k] for k in ("walls", "differ", "undetermined")}
+    assert summary == {"walls": 24, "differ": 0, "undetermined": len(open_)} and open_
+    assert doc["summary"]["by_cause"][0]["cause"] == "undetermined"
     tolerance = doc["tolerance"]
     for w in open_:
         r = w["range"]
@@ -103,9 +107,22 @@ def test_diff_of_an_engine_with_itself_matches_everywhere():
 
 def test_diff_tolerance_loosens_the_gate():
     tight = json.loads(run("diff", "--json", "--b", "acdream-fixd", HALL).stdout)
-    loose = json.loads(run("diff", "--json", "--b", "acdream-fixd", "--tolerance", "1", HALL).stdout)
-    assert loose["summary"]["differ"] <= tight["summary"]["differ"]
-    assert all(w["verdict"] in ("matches", "hue shifted") for w in loose["walls"])
+    # the largest |ΔY| of acdream-fixd on the hall is 18.5 steps, its largest channel offset
+    # once brightness matches below 30: at 40 steps every wall matches
+    loose = json.loads(run("diff", "--json", "--b", "acdream-fixd", "--tolerance", "40", HALL).stdout)
+    assert loose["summary"]["differ"] == 0 < tight["summary"]["differ"]
+    assert all(w["verdict"] == "matches" for w in loose["walls"])
+    assert tight["tolerance_steps"] == 1.0 and tight["tolerance"] == pytest.approx(1 / 255)
+
+
+@pytest.mark.parametrize("value,words", [
+    ("0.00392156862745098", "looks like a luminance fraction"),
+    ("nan", "finite number of 8-bit steps"),
+    ("-1", "finite number of 8-bit steps"),
+])
+def test_diff_tolerance_is_checked_at_the_door(value, words):
+    result = run("diff", "--tolerance", value, HALL)
+    assert result.exit_code == EXIT_USAGE and words in flat(result.stderr)
 
 
 def test_fix_switches_change_the_acdream_result():

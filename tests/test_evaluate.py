@@ -31,7 +31,7 @@ from aclight.evaluate import (
     ground_truth,
     group_triangles,
     group_walls,
-    hue_angle_deg,
+    colour_offset,
     light_arrays,
     light_heading,
     luminance,
@@ -317,10 +317,13 @@ def wb(rgb, wall="c0105/w0", engine="b") -> WallBrightness:
 @pytest.mark.parametrize(
     "b,verdict",
     [
-        ((0.6, 0.6, 0.6), "blown out"),  # ΔY = +0.1
-        ((0.4, 0.4, 0.4), "too dark"),  # ΔY = -0.1
-        # R + 0.1, G - 0.029726: ΔY = 0.02126 - 0.7152·0.029726 = 0 -> hue angle 6.06° > 2°
+        ((0.6, 0.6, 0.6), "blown out"),  # ΔY = +0.1, same grey
+        ((0.4, 0.4, 0.4), "too dark"),  # ΔY = -0.1, same grey
+        # R + 0.1, G - 0.029726: ΔY = 0.02126 - 0.7152·0.029726 = 0, but R moves 25.5 steps
         ((0.6, 0.470274, 0.5), "hue shifted"),
+        # darker and redder: ΔY = 0.2126·0.1 - 0.7152·0.1 = -0.05026; scaled a = 0.44974·(1,1,1)
+        # leaves R 0.15 above: both verdicts
+        ((0.6, 0.4, 0.5), "too dark, hue shifted"),
         ((0.501, 0.501, 0.501), "matches"),  # ΔY = 0.001 < 1/255
         ((math.nan, 0.5, 0.5), "undefined"),
     ],
@@ -328,22 +331,46 @@ def wb(rgb, wall="c0105/w0", engine="b") -> WallBrightness:
 def test_compare_verdicts(b, verdict):
     (out,) = compare([wb((0.5, 0.5, 0.5), engine="retail")], [wb(b, engine="acdream")])
     assert out.verdict == verdict
+    assert out.verdicts == tuple(verdict.split(", "))
     assert out.reference == "retail" and out.engine == "acdream"
 
 
-def test_compare_hue_shifted_values():
+def test_a_wall_whose_luminance_matches_but_colour_does_not_never_matches():
+    # the hall's c0102/w2 under acdream before Fix D (pinned): retail (155, 99, 155) against
+    # acdream (245, 59, 245): ΔY = (0.2126 + 0.0722)·90/255 - 0.7152·40/255 = -0.0116 (-3 steps)
+    a, b = (155 / 255, 99 / 255, 155 / 255), (245 / 255, 59 / 255, 245 / 255)
+    (out,) = compare([wb(a)], [wb(b)])
+    assert out.verdict == "too dark, hue shifted"
+    # and a pure hue change at equal Y: orange and cream torches of §9 scaled to one Y
+    orange, cream = np.array((1.0, 0.588, 0.314)), np.array((0.980, 0.843, 0.612))
+    cream = cream * luminance(orange) / luminance(cream)
+    (same_y,) = compare([wb(tuple(orange))], [wb(tuple(cream))])
+    assert abs(same_y.delta_luminance) < 1e-12 and same_y.verdict == "hue shifted"
+
+
+def test_compare_reports_channels_in_steps_and_cielab():
     (out,) = compare([wb((0.5, 0.5, 0.5))], [wb((0.6, 0.470274, 0.5))])
-    # cos = 0.5·1.570274 / (0.8660254·0.9116787) = 0.9944209 -> 6.06°
-    assert out.hue_shift_deg == pytest.approx(6.06, abs=0.01)
+    assert out.delta_rgb_steps == pytest.approx((25.5, -7.58, 0.0), abs=0.01)
+    assert out.colour_offset_steps == pytest.approx(25.5, abs=0.01)  # Y equal: offsets as they are
     assert abs(out.delta_luminance) < 1e-6
     assert out.largest_delta_channel == "R" and out.largest_channel_delta == pytest.approx(0.1)
     assert out.delta_max_channel == pytest.approx(0.1)
+    assert math.isnan(out.hue_a_deg)  # a grey has no hue (chroma < 2)
+    assert out.delta_e2000 > 1.0
+    # sRGB red in CIELAB (D65) is L* 53.24, a* 80.09, b* 67.20: hue atan2(67.20, 80.09) = 40.0°
+    (red,) = compare([wb((1.0, 0.0, 0.0))], [wb((1.0, 0.0, 0.0))])
+    assert red.hue_a_deg == pytest.approx(40.0, abs=0.05) and red.delta_e2000 == 0.0
+    assert red.hue_shift_deg == 0.0 and red.verdict == "matches"
 
 
-def test_hue_angle():
-    assert hue_angle_deg((1, 0, 0), (0, 1, 0)) == pytest.approx(90.0)
-    assert hue_angle_deg((1, 1, 1), (2, 2, 2)) == pytest.approx(0.0, abs=1e-6)
-    assert math.isnan(hue_angle_deg((0, 0, 0), (1, 1, 1)))
+def test_colour_offset_ignores_a_change_of_brightness():
+    assert colour_offset((0.2, 0.4, 0.6), (0.1, 0.2, 0.3)) == pytest.approx(0.0, abs=1e-15)
+    # b = a/2 plus 0.05 on G: Y_b = 0.5·Y_a + 0.03576; scaled a = a·Y_b/Y_a
+    a, b = np.array((0.2, 0.4, 0.6)), np.array((0.1, 0.25, 0.3))
+    ya, yb = luminance(a), luminance(b)
+    assert colour_offset(a, b) == pytest.approx(np.abs(b - a * yb / ya).max())
+    # a black reference: channels as they are
+    assert colour_offset((0.0, 0.0, 0.0), (0.0, 0.5, 0.0)) == pytest.approx(0.5)
 
 
 def test_compare_refuses_different_walls():
@@ -501,7 +528,7 @@ def test_evaluate_frame_end_to_end():
     assert all(w.range is None for w in ev.brightness("acdream-fixd"))
     comparison = compare(ev.brightness("retail"), ev.brightness("d3d-naive"))
     assert len(comparison) == 6
-    assert any(c.verdict == "blown out" for c in comparison)  # the wrong oracle whitens walls
+    assert any("blown out" in c.verdicts for c in comparison)  # the wrong oracle whitens walls
     expl = ev.explain("c0105/w0", "acdream-fixd")
     assert expl.engine == "acdream-fixd" and len(expl.vertices) == 4
     assert len(ev.sampled("acdream", 4)) == 6
