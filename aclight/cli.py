@@ -27,24 +27,57 @@ app = typer.Typer(
     help="Read cdb captures of the Asheron's Call retail client's lights; compare its "
     "lighting with acdream's.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     rich_markup_mode="rich",
     pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 bench_app = typer.Typer(
     help="Speed against accuracy of the evaluation methods (and `bench parse`, `bench diff`).",
     invoke_without_command=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 app.add_typer(bench_app, name="bench")
 
+class _TrimmedLines:
+    """A text stream that drops the spaces rich pads each line with, for output that is
+    piped or captured (a file or a diff should not carry trailing blanks). It writes to
+    whatever ``sys.stdout`` / ``sys.stderr`` is at the time, as rich itself does."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._pending = ""
+
+    @property
+    def _stream(self):
+        return sys.stderr if self._stderr else sys.stdout
+
+    def write(self, text: str) -> int:
+        *lines, self._pending = (self._pending + text).split("\n")
+        for line in lines:
+            self._stream.write(line.rstrip(" ") + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        if self._pending:
+            self._stream.write(self._pending.rstrip(" "))
+            self._pending = ""
+        self._stream.flush()
+
+    def isatty(self) -> bool:
+        return False
+
+
 def _console(stderr: bool = False) -> Console:
     """A terminal console as wide as the terminal; piped output 120 columns unless COLUMNS
-    says otherwise (rich would wrap tables at 80)."""
+    says otherwise (rich would wrap tables at 80), without trailing spaces."""
     import os
 
     probe = Console(stderr=stderr)
-    width = None if probe.is_terminal or os.environ.get("COLUMNS") else 120
-    return Console(stderr=stderr, highlight=False, width=width)
+    if probe.is_terminal:
+        return Console(stderr=stderr, highlight=False)
+    width = None if os.environ.get("COLUMNS") else 120
+    return Console(file=_TrimmedLines(stderr), highlight=False, width=width)
 
 
 out = _console()
@@ -700,7 +733,7 @@ def _print_explain(evaluation, expl) -> None:
         what = slot_label(ref.list, ref.index)
         return what if light is None else f"{what} (F {light.falloff:g}, I {light.intensity:g})"
 
-    out.print(report.explain_view(expl, label))
+    out.print(report.explain_view(expl, label, out.width))
 
 
 @app.command()
@@ -942,9 +975,61 @@ def bench_diff(
     out.print(report.cold_start_table(rows))
 
 
+METAVARS = {
+    "engine": "ENGINE", "a": "ENGINE", "b": "ENGINE", "method": "METHOD", "wall": "WALL", "leak": "SET",
+    "leak_point": "X,Y,Z[,R]", "cell_origin": "X,Y,Z", "cell_rotation": "W,X,Y,Z", "tolerance": "STEPS",
+    "frame": "N", "scene": "FILE", "out_log": "FILE", "chart": "FILE", "pid": "PID", "cdb": "PATH",
+    "lit_varying": "NAME", "diffuse_val": "M", "interval": "SECONDS", "wait": "SECONDS", "timeout": "SECONDS",
+    "size_mb": "MB", "runs": "N", "seed": "N", "forms": "dt,printf", "directory": "DIR", "condition": "CONDITION",
+    "script": "NAME",
+}
+"""What each option's value is, for --help (typer would print Python type names)."""
+
+
+def _tidy(command, choices=None) -> None:
+    """--help that reads: flags without a type, values named by what they mean
+    (``METAVARS``), arguments by their name alone, and the engine and method choices from
+    their registries' names. Applied to the click command typer builds."""
+    from .names import ENGINE_NAMES, METHOD_NAMES
+
+    if choices is None:
+        choices = {"ENGINE": f"Engines: {', '.join(ENGINE_NAMES)}.",
+                   "METHOD": f"Methods: auto, {', '.join(METHOD_NAMES)}."}
+    for param in command.params:
+        if param.param_type_name == "argument":
+            param.display_type_rich = lambda ctx: None  # its metavar says it
+            continue
+        if getattr(param, "is_flag", False) or param.secondary_opts:
+            param.metavar = ""
+        elif param.metavar is None and param.name in METAVARS:
+            param.metavar = METAVARS[param.name]
+        extra = choices.get(param.metavar or "")
+        if extra and param.help and extra not in param.help:
+            param.help = f"{param.help} {extra}"
+    make_help = command.get_help_option
+
+    def help_option(ctx, _make=make_help):
+        option = _make(ctx)
+        if option is not None:
+            option.metavar = ""
+        return option
+
+    command.get_help_option = help_option
+    if hasattr(command, "commands"):  # a group: its subcommands too
+        for sub in command.commands.values():
+            _tidy(sub, choices)
+
+
+def cli_command():
+    """The click command behind ``aclight``, with the readable --help of ``_tidy``."""
+    command = typer.main.get_command(app)
+    _tidy(command)
+    return command
+
+
 def main() -> None:
     try:
-        app()
+        cli_command()(prog_name="aclight")
     except KeyboardInterrupt:
         sys.exit(130)
 

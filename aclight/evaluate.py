@@ -790,6 +790,8 @@ class WallExplanation(Model):
     """The set the vertices are explained under (acdream: "own:pool", a D-2 member, …)."""
     family: tuple[FamilyMember, ...] = ()
     """Every member of the light-set family on this wall (D-2 unpinned), else empty."""
+    place: WallPlace | None = None
+    """Where the wall is (label, centroid, normal, area)."""
 
 
 def _rgb(x: ArrayLike) -> RGB:
@@ -1058,8 +1060,9 @@ class FrameEvaluation:
 
         cell, w = self.find_wall(wall)
         result = cell._result(engine)
+        place = next(p for p in cell.places if p.wall == w.name)
         if result.family is None:
-            return explain(w, result, self.lights.refs)
+            return explain(w, result, self.lights.refs).model_copy(update={"place": place})
         family = result.family
         brightness = next(b for b in cell.brightness[engine] if b.wall == w.name)
         chosen = member or (brightness.range.max_member if brightness.range else family.members[0])
@@ -1075,7 +1078,7 @@ class FrameEvaluation:
             )
             for m, name in enumerate(family.members)
         )
-        return explain(w, pinned, self.lights.refs).model_copy(update={"family": members})
+        return explain(w, pinned, self.lights.refs).model_copy(update={"family": members, "place": place})
 
     def ground_truth(self) -> tuple[GroundTruth, ...]:
         """Each cell's retail bake bytes against its captured vertex colours."""

@@ -59,11 +59,24 @@ def swatch(rgb: Sequence[float] | None, with_numbers: bool = True) -> Text:
     if rgb is None:
         return Text("—", style="dim")
     r, g, b = (_byte(c) for c in rgb[:3])
-    out = Text("  ", style=f"on rgb({r},{g},{b})")
+    # a block in the colour's foreground, the numbers apart in the terminal's own colour:
+    # a background style would carry over to them and hide light text on a light colour
+    out = Text("██", style=f"rgb({r},{g},{b})")
     if with_numbers:
-        out.append(" ")
+        out.append(Text(" "))
         out.append_text(vector(rgb[:3], 3))
     return out
+
+
+def compact_table(**kwargs) -> Table:
+    """A table of figures drawn without side borders and with one space between columns,
+    so that it fits 80 columns."""
+    from rich import box
+
+    kwargs.setdefault("box", box.SIMPLE_HEAD)
+    kwargs.setdefault("header_style", "bold")
+    kwargs.setdefault("padding", (0, 0))  # the column separator is the one space
+    return Table(pad_edge=False, show_edge=False, collapse_padding=True, **kwargs)
 
 
 def cell_name(cell_id: int | None) -> Text | str:
@@ -83,31 +96,37 @@ def frame_title(frame: Frame, source: str | None = None) -> str:
 
 
 def lights_table(frame: Frame, source: str | None = None) -> Table:
-    table = Table(title=frame_title(frame, source), title_justify="left", header_style="bold")
+    table = compact_table(title=frame_title(frame, source), title_justify="left")
+    # a column of "point" says nothing: shown only when some light is of another type
+    types = {light.type for light in frame.lights}
+    show_type = types != {"point"}
     table.add_column("slot", justify="right", no_wrap=True)
     table.add_column("path", no_wrap=True)
-    table.add_column("type", no_wrap=True)
-    table.add_column("colour (r g b)", no_wrap=True)
+    if show_type:
+        table.add_column("type", no_wrap=True)
+    table.add_column("colour r g b", no_wrap=True)
     table.add_column("I", justify="right", no_wrap=True)
     table.add_column("F", justify="right", no_wrap=True)
     table.add_column("range", justify="right", no_wrap=True)
-    table.add_column("position x y z (m)", no_wrap=True)
+    table.add_column("position x y z m", no_wrap=True)
     table.add_column("cell", no_wrap=True)
     for light in frame.lights:
         path = Text(light.path or "?", style=PATH_STYLE.get(light.path or "", ""))
         slot = slot_label(light.list, light.index)
-        table.add_row(
-            slot,
-            path,
-            light.type or Text("?", style="red"),
+        row = [slot, path]
+        if show_type:
+            row.append(light.type or Text("?", style="red"))
+        row += [
             swatch(light.color),
             number(light.intensity),
             number(light.falloff),
             fixed(light_range(light), 2),
             vector(light.position, 2),
             cell_name(light.cell_id),
-        )
-    table.caption = "slot: S static, D dynamic · I intensity · F falloff (m) · range: 1.3·F bake, 1.5·F hardware"
+        ]
+        table.add_row(*row)
+    table.caption = ("slot: S static, D dynamic · I intensity · F falloff (m) · range: 1.3·F bake, 1.5·F hardware"
+                     + ("" if show_type else " · every light a point light"))
     table.caption_justify = "left"
     return table
 
@@ -266,11 +285,10 @@ def brightness_cell(b) -> Text:
 def eval_table(evaluation, engines: Sequence[str], source: str) -> Table:
     """One row a wall, one column an engine: swatch, luminance Y, share of saturated vertices."""
     frame = evaluation.frame
-    table = Table(
+    table = compact_table(
         title=f"Wall brightness — {source}, lights of frame {frame.index}"
         f" ({frame.trigger or 'no breakpoint named'}), {len(frame.lights)} lights",
         title_justify="left",
-        header_style="bold",
     )
     table.add_column("wall", no_wrap=True)
     table.add_column("area m²", justify="right")
@@ -348,9 +366,7 @@ def diff_table(rows, a: str, b: str, places) -> Table:
     """One row a wall, figures only, narrow enough for 80 columns; the prose (each wall's
     detail, the causes) goes under it (``diff_details``, ``diff_changes``).
     `rows`: (comparison, brightness under a, brightness under b); `places`: by wall."""
-    from rich import box
-
-    table = Table(box=box.SIMPLE_HEAD, header_style="bold", pad_edge=False, show_edge=False)
+    table = compact_table()
     table.add_column("wall", no_wrap=True)
     table.add_column("faces", no_wrap=True)
     table.add_column(a, no_wrap=True)
@@ -465,12 +481,14 @@ def _peak(rgb, over: bool = True) -> Text:
     return Text(f"{value:.2f}", style="bold red" if over and value > 1.0 else "")
 
 
-def explain_view(expl, refs_label) -> Group:
+def explain_view(expl, refs_label, width: int | None = None) -> Group:
     """One wall under one engine as a matrix, a column per vertex: each light's term after
     its own cap, the light sum before and after its cap, ambient and sun, lights outside
     the sum, the total, and what reaches the screen. Numbers are the largest channel; red
-    marks a value above 1, which is where a clamp cuts (or, under D-1, fails to)."""
+    marks a value above 1, which is where a clamp cuts (or, under D-1, fails to). With a
+    ``width``, vertices that do not fit one table go on in the next."""
     items: list = [
+        *([Text(place_line(expl.place), style="dim")] if expl.place is not None else []),
         Text(f"{expl.wall} under {expl.engine}: {len(expl.vertices)} vertices; the light sum passes 1"
              f" at {sum(max(v.light_sum) > 1.0 for v in expl.vertices)}, its cap cuts at"
              f" {expl.vertices_light_sum_cut}, the final clamp at {expl.vertices_final_cut}",
@@ -488,52 +506,65 @@ def explain_view(expl, refs_label) -> Group:
             style="yellow"))
     elif expl.leak_source:
         items.append(Text(f"light set {expl.light_set}: {expl.leak_source}", style="yellow"))
-    table = Table(header_style="bold", show_lines=False)
-    table.add_column("step", no_wrap=True)
-    for v in expl.vertices:
-        table.add_column(f"v{v.vertex}", justify="right", no_wrap=True, min_width=6)
-
-    def row_of(label, values, style: str = "", end_section: bool = False) -> None:
-        table.add_row(Text(label, style=style), *values, end_section=end_section)
-
-    inside = sorted({s.row: s.light for v in expl.vertices for s in v.light_sum_steps}.items())
-    for row, light in inside:
-        terms = [next((s.term for s in v.light_sum_steps if s.row == row), (0.0, 0.0, 0.0)) for v in expl.vertices]
-        row_of(refs_label(light), [_peak(t, over=False) for t in terms])
     first = expl.vertices[0] if expl.vertices else None
     cap = first.light_sum_cap if first else None
-    row_of("Σ lights", [_peak(v.light_sum) for v in expl.vertices], "bold")
-    row_of("after its cap" if cap else "no cap (D-1)", [_peak(v.light_sum_after_cap) for v in expl.vertices],
-           "bold" if cap else "bold red", end_section=True)
-    row_of("+ ambient", [_peak(v.ambient, over=False) for v in expl.vertices])
-    if any(any(v.sun) for v in expl.vertices):
-        row_of("+ sun", [_peak(v.sun, over=False) for v in expl.vertices])
-    outside = sorted({s.row: s.light for v in expl.vertices for s in v.other_steps}.items())
-    for row, light in outside:
-        terms = [next((s.term for s in v.other_steps if s.row == row), (0.0, 0.0, 0.0)) for v in expl.vertices]
-        row_of(f"+ {refs_label(light)}", [_peak(t, over=False) for t in terms])
-    row_of("= total", [_peak(v.total) for v in expl.vertices], "bold", end_section=True)
     final = first.final_clamp if first else ""
-    shown = []
-    for v in expl.vertices:
-        cell = swatch(v.color, with_numbers=False)
-        cell.append(f" {max(v.color):.2f}")
-        shown.append(cell)
-    row_of("on screen", shown, "bold")
-    table.caption = (
+    inside = sorted({s.row: s.light for v in expl.vertices for s in v.light_sum_steps}.items())
+    outside = sorted({s.row: s.light for v in expl.vertices for s in v.other_steps}.items())
+    labels = [refs_label(light) for _, light in inside] + [f"+ {refs_label(light)}" for _, light in outside]
+    label_width = max([len(x) for x in labels] + [len("after its cap"), len("on screen")])
+    # as many vertex columns a table as the width holds (each 7 wide), the rest below it
+    per_table = max(1, (width - label_width - 1) // 8) if width else len(expl.vertices) or 1
+    chunks = [expl.vertices[i:i + per_table] for i in range(0, len(expl.vertices), per_table)] or [()]
+    for chunk in chunks:
+        table = compact_table()
+        table.add_column("step", no_wrap=True)
+        for v in chunk:
+            table.add_column(f"v{v.vertex}", justify="right", no_wrap=True, min_width=7)
+
+        def row_of(label, values, style: str = "", end_section: bool = False) -> None:
+            table.add_row(Text(label, style=style), *values, end_section=end_section)
+
+        def terms_of(steps_of, row):
+            return [next((s.term for s in steps_of(v) if s.row == row), (0.0, 0.0, 0.0)) for v in chunk]
+
+        for row, light in inside:
+            row_of(refs_label(light), [_peak(t, over=False) for t in terms_of(lambda v: v.light_sum_steps, row)])
+        row_of("Σ lights", [_peak(v.light_sum) for v in chunk], "bold")
+        row_of("after its cap" if cap else "no cap (D-1)", [_peak(v.light_sum_after_cap) for v in chunk],
+               "bold" if cap else "bold red", end_section=True)
+        row_of("+ ambient", [_peak(v.ambient, over=False) for v in chunk])
+        if any(any(v.sun) for v in expl.vertices):
+            row_of("+ sun", [_peak(v.sun, over=False) for v in chunk])
+        for row, light in outside:
+            row_of(f"+ {refs_label(light)}", [_peak(t, over=False) for t in terms_of(lambda v: v.other_steps, row)])
+        row_of("= total", [_peak(v.total) for v in chunk], "bold", end_section=True)
+        shown = []
+        for v in chunk:
+            cell = swatch(v.color, with_numbers=False)
+            cell.append(f" {max(v.color):.2f}")
+            shown.append(cell)
+        row_of("on screen", shown, "bold")
+        items.append(table)
+    items.append(Text(
         f"numbers: the largest channel; red: above 1. Light terms are after each light's own cap."
-        f" Light sum's cap: {cap or 'none'}. Final clamp: {final}."
-    )
-    table.caption_justify = "left"
-    items.append(table)
+        f" Light sum's cap: {cap or 'none'}. Final clamp: {final}.", style="dim"))
     return Group(*items)
+
+
+def place_line(place) -> str:
+    x, y, z = place.centroid
+    lx, ly, lz = place.centroid_local
+    nx, ny, nz = place.normal
+    return (f"{place.wall}: {place.label}, centroid {x:.2f} {y:.2f} {z:.2f} (cell-local {lx:.2f} {ly:.2f}"
+            f" {lz:.2f}), normal {nx:+.2f} {ny:+.2f} {nz:+.2f}, {place.area:.1f} m²")
 
 
 def family_table(expl, refs_label) -> Table:
     """Every light set of the family (D-2) and the wall under each, darkest first."""
-    table = Table(
+    table = compact_table(
         title=f"{expl.wall} under each light set acdream may read (D-2: undetermined by the capture)",
-        title_justify="left", header_style="bold",
+        title_justify="left",
     )
     table.add_column("light set", overflow="fold", ratio=1)
     table.add_column("wall", no_wrap=True)

@@ -139,3 +139,28 @@ def test_scripts_only_read_and_resume(name):
 def test_schema_check_passes_on_the_committed_files():
     result = run("schema", "--check", "--directory", str(ROOT / "schemas"))
     assert result.exit_code == EXIT_OK, result.output
+
+
+def test_help_reads_as_a_person_expects(monkeypatch):
+    from aclight.cli import cli_command
+    from aclight.names import ENGINE_NAMES
+
+    # `aclight` runs cli_command(), the tidied click command; have the runner do the same
+    monkeypatch.setattr("typer.testing._get_command", lambda _: cli_command())
+    for args in (["-h"], ["diff", "-h"], ["eval", "--help"], ["bench", "-h"], ["explain", "-h"]):
+        result = CliRunner().invoke(app, args, env={"COLUMNS": "100"})
+        assert result.exit_code == 0, args
+        text = result.stdout
+        assert "<bool>" not in text and "<str>" not in text and "<list[" not in text and "<float>" not in text, args
+    diff_help = " ".join(CliRunner().invoke(app, ["diff", "-h"], env={"COLUMNS": "200"}).stdout.split())
+    assert all(name in diff_help for name in ENGINE_NAMES)
+    assert "0.0039" not in diff_help and "[default: 1.0]" in diff_help
+    assert "--install-completion" in CliRunner().invoke(app, ["-h"]).stdout
+
+
+def test_registry_names_match_the_registries():
+    from aclight.engines import ENGINES
+    from aclight.methods import METHODS
+    from aclight.names import ENGINE_NAMES, METHOD_NAMES
+
+    assert ENGINE_NAMES == tuple(ENGINES) and METHOD_NAMES == tuple(METHODS)
