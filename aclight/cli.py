@@ -102,6 +102,9 @@ def main_callback(
     ] = False,
 ) -> None:
     """aclight: what the retail client lights, and how acdream differs."""
+    global out, err
+    # the terminal (or COLUMNS) as it is for this run, not as it was at import
+    out, err = _console(), _console(stderr=True)
 
 
 def _is_finding(d: Diagnostic) -> bool:
