@@ -13,8 +13,9 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The diff exits 1 when walls differ (its gate for acdream's CI); here that is the expected result.
+# It also draws the hall as retail and acdream before Fix D put it on screen, in demo.png.
 demo: $(STAMP)
-	$(BIN)/aclight diff captures/holtburg-meeting-hall.log || [ $$? -eq 1 ]
+	$(BIN)/aclight diff captures/holtburg-meeting-hall.log --render demo.png || [ $$? -eq 1 ]
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -534,6 +534,9 @@ def diff(
     cell_origin: CellOriginOpt = None,
     cell_rotation: CellRotationOpt = "1,0,0,0",
     lit_varying: LitVaryingOpt = "vLit",
+    render_to: Annotated[
+        Optional[Path], typer.Option("--render", metavar="FILE", help="Also draw the picture of `aclight render` (.png or .svg).")
+    ] = None,
     tolerance: Annotated[
         float, typer.Option(callback=lambda v: _steps_tolerance(v),
                             help="8-bit steps: the largest ΔY, and channel Δ once brightness matches, that still match.")
@@ -647,6 +650,8 @@ def diff(
                 out.print(report.note(f"{src}: {d.message}", style="cyan"))
         _print_choice(choice, explain_method)
         _print_found(capture.source, diagnostics)
+    if render_to is not None:
+        _write_picture(evaluation, [a, b], render_to, "plan", a)
     _finish_imported(imported_notes)  # what could be matched was compared and shown
     if differ:
         raise typer.Exit(EXIT_FINDINGS)
@@ -737,6 +742,57 @@ def _print_explain(evaluation, expl) -> None:
         return what if light is None else f"{what} (F {light.falloff:g}, I {light.intensity:g})"
 
     out.print(report.explain_view(expl, label, out.width))
+
+
+class View(str, enum.Enum):
+    """How ``aclight render`` looks at the scene."""
+
+    plan = "plan"
+    eye = "eye"
+
+
+def _write_picture(evaluation, engines, out_file: Path, view: str, reference: str) -> None:
+    from .render import RenderError, render
+
+    try:
+        info = render(evaluation, engines, out_file, view=view, reference=reference)
+    except RenderError as exc:
+        usage = any(w in str(exc) for w in ("written as", "view", "not evaluated"))
+        raise fail(str(exc), EXIT_USAGE if usage else EXIT_INPUT) from None
+    err.print(f"picture written to {info.path} ({info.view} view; panels: {'; '.join(info.panels)})",
+              markup=False, soft_wrap=True)
+    for n in info.notes:
+        err.print(f"  {n}", markup=False, soft_wrap=True)
+
+
+@app.command()
+def render(
+    capture_file: Annotated[str, typer.Argument(metavar="CAPTURE", help="A cdb log.")],
+    out_file: Annotated[Path, typer.Option("--out", "-o", metavar="FILE", help="The picture: .png or .svg.")],
+    engine: Annotated[
+        Optional[list[str]],
+        typer.Option("--engine", "-e", callback=lambda v: [_Choices.engine(x) for x in v or []],
+                     help="Engines to draw beside retail (repeat; default: acdream-fixd)."),
+    ] = None,
+    view: Annotated[View, typer.Option("--view", help="plan: each room unfolded from above, with the lights and"
+                                       " their ranges; eye: from the player's eye.")] = View.plan,
+    scene: SceneOpt = None,
+    frame: FrameOpt = None,
+    diffuse_val: DiffuseOpt = 1.0,
+    quantize: QuantizeOpt = True,
+    fix_d1: FixD1Opt = None,
+    fix_d2: FixD2Opt = None,
+    fix_d3: FixD3Opt = None,
+    fix_d4: FixD4Opt = None,
+    fixd_set: FixDSetOpt = FixDSet.pool,
+    leak: LeakOpt = None,
+    leak_point: LeakPointOpt = None,
+) -> None:
+    """A picture of the lit walls as each engine puts them on screen, and the ΔY map."""
+    engines = ["retail", *[e for e in (engine or ["acdream-fixd"]) if e != "retail"]]
+    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
+    _, evaluation, diagnostics, _, _ = _evaluation(capture_file, scene, frame, engines, options, "exact")
+    _write_picture(evaluation, engines, out_file, view.value, "retail")
 
 
 @app.command()
