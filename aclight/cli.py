@@ -452,12 +452,14 @@ def eval_command(
     options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, choice, _ = _evaluation(capture_file, scene, frame, engines, options, method)
     truths = evaluation.ground_truth() if "retail" in engines else ()
+    places = evaluation.places()
     if as_json:
         walls = [
             {
                 "cell_id": b.cell_id, "wall": b.wall, "engine": b.engine, "rgb": list(b.mean_rgb),
                 "luminance": b.luminance, "max_channel": b.max_channel,
-                "saturated_fraction": b.saturated_share, "area": b.area,
+                "saturated_fraction": b.saturated_share,
+                **_place_doc(places[b.wall]),
                 **({"range": _range_doc(b.range)} if b.range is not None else {}),
             }
             for name in engines

@@ -267,11 +267,9 @@ def brightness_cell(b) -> Text:
     the two ends of its range."""
     if b.range is not None:
         out = swatch(b.range.min_rgb, with_numbers=False)
-        out.append(" ")
         out.append_text(fixed(b.range.min, 3))
         out.append("…", style="dim")
         out.append_text(swatch(b.range.max_rgb, with_numbers=False))
-        out.append(" ")
         out.append_text(fixed(b.range.max, 3))
         return out
     out = swatch(b.mean_rgb, with_numbers=False)
@@ -291,13 +289,14 @@ def eval_table(evaluation, engines: Sequence[str], source: str) -> Table:
         title_justify="left",
     )
     table.add_column("wall", no_wrap=True)
-    table.add_column("area m²", justify="right")
+    table.add_column("faces", no_wrap=True)
+    table.add_column("m²", justify="right", no_wrap=True)
     for name in engines:
         table.add_column(name, no_wrap=True)
     per_engine = {name: {b.wall: b for b in evaluation.brightness(name)} for name in engines}
     for cell in evaluation.cells:
-        for wall in cell.geometry.walls:
-            row = [wall.name, f"{wall.area:.1f}"]
+        for wall, place in zip(cell.geometry.walls, cell.places):
+            row = [wall.name, place.label, f"{wall.area:.1f}"]
             row += [brightness_cell(per_engine[name][wall.name]) for name in engines]
             table.add_row(*row)
     table.caption = (

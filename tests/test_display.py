@@ -61,6 +61,7 @@ def test_eval_shows_every_wall_under_every_engine(width):
         by_wall.setdefault(w["wall"], []).append(w)
     for wall, rows in by_wall.items():
         line = next(line for line in text.splitlines() if line.startswith(wall + " "))
+        assert has(line, f"{rows[0]['area']:.1f}") and rows[0]["label"] in line, line
         for w in rows:
             figures = [w["range"]["min"], w["range"]["max"]] if "range" in w else [w["luminance"]]
             for y in figures:
