@@ -646,8 +646,9 @@ def compare(
       "too dark"    ΔY < −tolerance;
     and, with either of those or alone (§8: verdicts judge colour):
       "hue shifted" the colours differ by more than ``tolerance`` in some channel once
-                    brightness is matched (``colour_offset``): a Y that matches with a
-                    colour that does not is never "matches";
+                    brightness is matched (``colour_offset``), or, with ΔY in tolerance, in
+                    some channel at all: a Y that matches with a colour that does not is
+                    never "matches";
       "matches"     none of these (1/255: one byte step of the retail pipeline).
     CIEDE2000 and the CIELAB hue angles are reported beside (``aclight.colour``).
     """
@@ -696,7 +697,10 @@ def compare(
             elif spread is not None:  # some member lands within the tolerance of the other side
                 verdicts.append("undetermined")
                 undetermined_by = (ra.range or rb.range).family  # type: ignore[union-attr]
-            if undetermined_by is None and offset > tolerance:
+            brightness_explains = bool(verdicts)  # blown out / too dark already say it differs
+            if undetermined_by is None and (
+                offset > tolerance or (not brightness_explains and np.abs(delta).max() > tolerance)
+            ):
                 verdicts.append("hue shifted")
             if not verdicts:
                 verdicts.append("matches")

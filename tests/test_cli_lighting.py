@@ -180,3 +180,17 @@ def test_cells_without_triangles_are_not_a_passing_gate(tmp_path):
         assert "no cell with a wall to light" in result.stderr
         assert "triangles missing from the dump" in result.stderr
         assert " 0 of " not in result.stderr  # only what is missing is named
+
+
+@pytest.mark.parametrize("b", ["acdream-fixd", "d3d-naive", "acdream", "renderdoc"])
+def test_no_wall_whose_colour_differs_is_called_matches(b):
+    from pathlib import Path
+
+    folder = Path(HALL).parent / "renderdoc"
+    spec = f"renderdoc:{folder / 'vs-out.csv'},vsin={folder / 'vs-in.csv'}" if b == "renderdoc" else b
+    doc = json.loads(run("diff", "--json", "--b", spec, HALL).stdout)
+    tolerance = doc["tolerance_steps"]
+    for w in doc["walls"]:
+        if w["verdict"] == "matches":
+            assert abs(w["delta_luminance"]) * 255 <= tolerance, w["wall"]
+            assert max(abs(d) for d in w["delta_rgb_steps"]) <= tolerance + 1e-9, w["wall"]
