@@ -283,8 +283,37 @@ def _leak_choice(value: str | None) -> str | None:
     raise typer.BadParameter(str(ChoiceError("D-2 member", value, [*valid, "object:S<n>", "object:D<n>"])))
 
 
+def _non_negative(name: str, upper: float | None = None):
+    """A callback that takes only a finite number ≥ 0 (and ≤ ``upper``)."""
+    import math
+
+    def check(value):
+        if value is None:
+            return value
+        if not math.isfinite(value) or value < 0 or (upper is not None and value > upper):
+            top = f" and ≤ {upper:g}" if upper is not None else ""
+            raise typer.BadParameter(f"{value!r}: {name} is a finite number ≥ 0{top}")
+        return value
+
+    return check
+
+
+def _positive(name: str):
+    import math
+
+    def check(value):
+        if value is None:
+            return value
+        if not math.isfinite(value) or value <= 0:
+            raise typer.BadParameter(f"{value!r}: {name} is a finite number > 0")
+        return value
+
+    return check
+
+
 DiffuseOpt = Annotated[
-    float, typer.Option("--diffuse-val", help="m, the material's ambient/diffuse value (retail).")
+    float, typer.Option("--diffuse-val", callback=_non_negative("m"),
+                        help="m, the material's ambient/diffuse value (retail), ≥ 0.")
 ]
 QuantizeOpt = Annotated[
     bool, typer.Option("--quantize/--no-quantize", help="Store the retail bake as bytes.")
@@ -356,7 +385,7 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
     diagnostics, choice, imported): ``imported`` the (file, diagnostic) pairs about the
     export's own files."""
     from .auto import apply_method
-    from .evaluate import EvaluateError, evaluate_frame, scene_frame
+    from .evaluate import EvaluateError, FrameChoiceError, evaluate_frame, scene_frame
     from .imports import acdream_output as ado
 
     capture = _load(capture_path)
@@ -387,6 +416,8 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         if spec is not None:
             evaluation, joined = ado.attach_renderdoc(evaluation, spec, lit_varying=lit_varying)
             imported_notes = (*imported_notes, *joined)
+    except FrameChoiceError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
     except (EvaluateError, InputError) as exc:
         raise fail(str(exc), EXIT_INPUT) from None
     except ado.rd.RenderDocError as exc:
@@ -536,6 +567,9 @@ def diff(
     cell_origin: CellOriginOpt = None,
     cell_rotation: CellRotationOpt = "1,0,0,0",
     lit_varying: LitVaryingOpt = "vLit",
+    allow_damaged: Annotated[
+        bool, typer.Option("--allow-damaged", help="Compare even when some captured lights could not be read.")
+    ] = False,
     render_to: Annotated[
         Optional[Path], typer.Option("--render", metavar="FILE", help="Also draw the picture of `aclight render` (.png or .svg).")
     ] = None,
@@ -655,6 +689,12 @@ def diff(
     if render_to is not None:
         _write_picture(evaluation, [a, b], render_to, "plan", a)
     _finish_imported(imported_notes)  # what could be matched was compared and shown
+    unreadable = evaluation.lights.skipped
+    if unreadable and not allow_damaged:
+        # a gate must not read a corrupt capture as a regression (or as a pass)
+        raise fail(f"{capture.source}: the capture is damaged: {len(unreadable)} light"
+                   f"{'s' if len(unreadable) != 1 else ''} unreadable (first: {unreadable[0].message});"
+                   " compare anyway with --allow-damaged", EXIT_INPUT)
     if differ:
         raise typer.Exit(EXIT_FINDINGS)
 
@@ -827,7 +867,7 @@ def stability(
 @app.command()
 def watch(
     log: Annotated[str, typer.Argument(help="The log cdb is writing (.logopen).")],
-    interval: Annotated[float, typer.Option(help="Seconds between polls.")] = 0.2,
+    interval: Annotated[float, typer.Option(callback=_positive("--interval"), help="Seconds between polls.")] = 0.2,
     wait: Annotated[
         float, typer.Option(help="Seconds to wait for the log to appear.")
     ] = 30.0,
@@ -851,7 +891,7 @@ def capture(
     script: Annotated[str, typer.Option(help="Which capture script to run.")] = "world_lights",
     cdb: Annotated[str, typer.Option(help="Path of cdb.exe.")] = "cdb",
     out_log: Annotated[str, typer.Option("--out", help="Log to write.")] = "aclight-capture.log",
-    interval: Annotated[float, typer.Option(help="Seconds between polls.")] = 0.2,
+    interval: Annotated[float, typer.Option(callback=_positive("--interval"), help="Seconds between polls.")] = 0.2,
 ) -> None:
     """Attach cdb to the client with one of the scripts, write the log and watch it."""
     from .live import run_capture
@@ -998,7 +1038,7 @@ def bench_methods(
 
 @bench_app.command("parse")
 def bench_parse(
-    size_mb: Annotated[float, typer.Option(help="Size of each generated capture, MB.")] = 100.0,
+    size_mb: Annotated[float, typer.Option(callback=_positive("--size-mb"), help="Size of each generated capture, MB.")] = 100.0,
     forms: Annotated[
         str, typer.Option(help="Comma-separated text forms to measure: dt, printf.")
     ] = "dt,printf",

@@ -84,6 +84,10 @@ class EvaluateError(AclightError, ValueError):
     unknown wall, an engine result that lacks what was asked)."""
 
 
+class FrameChoiceError(EvaluateError):
+    """A frame asked for by number that the capture does not have (a usage error)."""
+
+
 # ----------------------------------------------------------------------------- models -> arrays
 
 
@@ -1220,7 +1224,7 @@ def lights_frame(capture: Capture, index: int | None = None) -> Frame:
     if index is not None:
         frame = next((f for f in capture.frames if f.index == index), None)
         if frame is None:
-            raise EvaluateError(
+            raise FrameChoiceError(
                 f"{capture.source}: no frame {index} (frames 0 to {len(capture.frames) - 1})"
             )
         if not frame.lights:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -194,3 +195,36 @@ def test_no_wall_whose_colour_differs_is_called_matches(b):
         if w["verdict"] == "matches":
             assert abs(w["delta_luminance"]) * 255 <= tolerance, w["wall"]
             assert max(abs(d) for d in w["delta_rgb_steps"]) <= tolerance + 1e-9, w["wall"]
+
+
+def test_a_damaged_capture_is_exit_3_not_a_finding(tmp_path):
+    # the hall with static slot 0's intensity dword (RenderLight +0x70 LIGHTINFO, +0x5C:
+    # dword 51 of the slot's record at 0x008673a8) made a NaN in every dump: unusable
+    lines = Path(HALL).read_text(encoding="cp1252").splitlines(keepends=True)
+    for k, line in enumerate(lines):
+        if line.startswith("ACL1 mem 008673a8 "):
+            words = line.split(" ")
+            assert words[3 + 51] == "42c80000"  # 100.0, as the hall's torches are
+            words[3 + 51] = "7fc00000"
+            lines[k] = " ".join(words)
+    damaged = tmp_path / "damaged.log"
+    damaged.write_text("".join(lines), encoding="cp1252")
+    result = run("diff", str(damaged), "--b", "acdream-fixd")
+    assert result.exit_code == 3 and "the capture is damaged: 1 light unreadable" in flat(result.stderr)
+    assert "c0100/w0" in result.stdout  # the comparison is still shown
+    allowed = run("diff", str(damaged), "--b", "acdream-fixd", "--allow-damaged")
+    assert allowed.exit_code == 1
+
+
+@pytest.mark.parametrize("args", [
+    ["diff", HALL, "--frame", "99"],
+    ["eval", HALL, "--frame", "99"],
+    ["explain", HALL, "--wall", "c0100/w0", "--frame", "99"],
+    ["diff", HALL, "--diffuse-val", "-1"],
+    ["diff", HALL, "--diffuse-val", "nan"],
+    ["bench", "parse", "--size-mb", "-5"],
+    ["watch", "x.log", "--interval", "0"],
+])
+def test_out_of_range_options_are_usage_errors(args):
+    result = run(*args)
+    assert result.exit_code == EXIT_USAGE, (args, result.output)
