@@ -112,10 +112,11 @@ def _is_finding(d: Diagnostic) -> bool:
 
 
 def _load(path: str, strict_first: bool = False) -> Capture:
+    from .bundled import resolve_capture
     from .parse import read_capture
 
     try:
-        return read_capture(path)
+        return read_capture(resolve_capture(path))
     except InputError as exc:
         raise fail(str(exc), EXIT_INPUT) from None
 
@@ -866,20 +867,25 @@ def stability(
 
 @app.command()
 def watch(
-    log: Annotated[str, typer.Argument(help="The log cdb is writing (.logopen).")],
+    log: Annotated[str, typer.Argument(help="The log cdb is writing (.logopen); - follows standard input.")],
     interval: Annotated[float, typer.Option(callback=_positive("--interval"), help="Seconds between polls.")] = 0.2,
     wait: Annotated[
-        float, typer.Option(help="Seconds to wait for the log to appear.")
+        float, typer.Option(callback=_non_negative("--wait"), help="Seconds to wait for the log to appear.")
     ] = 30.0,
     timeout: Annotated[
-        Optional[float], typer.Option(help="Stop after this many seconds (default: never).")
+        Optional[float], typer.Option(callback=_positive("--timeout"), help="Stop after this many seconds (default: never).")
     ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="One JSON document per completed frame (NDJSON) on stdout; no live view.")
+    ] = False,
 ) -> None:
-    """Follow a live log: redraw the light table as each break's dump completes."""
+    """Follow a live log: the light table stays on screen, other hits update a status line."""
     from .live import follow
 
     try:
-        result = follow(log, out, interval=interval, wait=wait, timeout=timeout)
+        result = follow(log, out, interval=interval, wait=wait, timeout=timeout,
+                        on_frame=(lambda frame: _json_dump(frame.model_dump_json())) if as_json else None,
+                        show=not as_json)
     except InputError as exc:
         raise fail(str(exc), EXIT_INPUT) from None
     _print_diagnostics(result)
@@ -887,39 +893,87 @@ def watch(
 
 @app.command()
 def capture(
-    pid: Annotated[int, typer.Option("--pid", help="Process id of the running acclient.exe.")],
-    script: Annotated[str, typer.Option(help="Which capture script to run.")] = "world_lights",
-    cdb: Annotated[str, typer.Option(help="Path of cdb.exe.")] = "cdb",
+    pid: Annotated[int, typer.Option("--pid", metavar="PID", help="Process id of the running acclient.exe.")],
+    script: Annotated[
+        Optional[list[str]], typer.Option("--script", metavar="NAME",
+                                          help="Capture scripts to run, in order (repeat; default: world_lights).")
+    ] = None,
+    cdb: Annotated[str, typer.Option(help="Path of cdb.exe (default: cdb on PATH).")] = "cdb",
     out_log: Annotated[str, typer.Option("--out", help="Log to write.")] = "aclight-capture.log",
+    frames: Annotated[
+        Optional[int], typer.Option("--frames", metavar="N", min=1, help="Detach after N breakpoint hits were dumped.")
+    ] = None,
+    seconds: Annotated[
+        Optional[float], typer.Option("--seconds", metavar="T", callback=_positive("--seconds"),
+                                      help="Detach after T seconds.")
+    ] = None,
     interval: Annotated[float, typer.Option(callback=_positive("--interval"), help="Seconds between polls.")] = 0.2,
 ) -> None:
-    """Attach cdb to the client with one of the scripts, write the log and watch it."""
-    from .live import run_capture
+    """Attach cdb to the running client, run the capture scripts, let the client run and
+    follow the log; on Ctrl-C, --frames or --seconds, detach so the client keeps running."""
+    from rich.text import Text
+
+    from . import capture as session
+    from .live import follow
     from .scripts import get_script
 
     try:
-        chosen = get_script(script)
+        chosen = [get_script(name) for name in (script or ["world_lights"])]
     except AclightError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
+
+    def following(log, alive, stop):
+        ended: list[str] = []
+        capture = follow(log, out, interval=interval, wait=session.ATTACH_WAIT, alive=alive, stop=stop, ended=ended)
+        return capture, (ended[0] if ended else "")
+
+    def cdb_said(line: str) -> None:
+        if line.strip():
+            err.print(Text("cdb: ", style="dim") + Text(line), soft_wrap=True)
+
     try:
-        result, code = run_capture(cdb, pid, chosen.path, out_log, out, interval=interval)
-    except FileNotFoundError:
-        raise fail(f"cdb not found at {cdb!r}; pass --cdb PATH", EXIT_USAGE) from None
-    except InputError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
-    _print_diagnostics(result)
-    if code:
-        err.print(f"aclight: cdb exited with code {code}", markup=False)
+        run = session.run(cdb, pid, [s.path for s in chosen], out_log, following,
+                          frames=frames, seconds=seconds, on_line=cdb_said)
+    except session.CaptureSetupError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
+    except InputError as exc:  # cdb wrote no log
+        run = None
+        problem = str(exc)
+    else:
+        problem = None
+    if run is None:
+        raise fail(f"{problem}: cdb did not start the capture (its words are above)", EXIT_INPUT)
+    if run.capture is not None:
+        _print_diagnostics(run.capture)
+    for d in run.problems:
+        err.print(f"aclight: error: cdb output: {d.message} [{d.code}]", markup=False, soft_wrap=True)
+    how = {"frames": f"{frames} dumps", "seconds": f"{seconds or 0:g} s", "interrupt": "Ctrl-C"}.get(run.stopped_by)
+    if run.detached:
+        err.print(f"aclight: stopped after {how or run.stopped_by}: cdb detached; the client keeps running",
+                  markup=False, soft_wrap=True)
+    if run.ended:
+        raise fail("cdb did not answer the break-in and was ended; the client may have been ended with it",
+                   EXIT_FINDINGS)
+    if any(d.code == "attach-failed" for d in run.problems):
+        raise fail(f"cdb could not attach to pid {pid} (exit code {run.exit_code})", EXIT_INPUT)
+    if not run.detached and run.exit_code:
+        raise fail(f"cdb exited with code {run.exit_code} before the capture was stopped", EXIT_INPUT)
+    if run.problems:
+        raise typer.Exit(EXIT_FINDINGS)
 
 
 @app.command()
 def scripts(
     name: Annotated[Optional[str], typer.Argument(help="Print this script.")] = None,
+    out_file: Annotated[
+        Optional[Path], typer.Option("--out", "-o", metavar="FILE",
+                                     help="Write the script here, as cdb reads it (ASCII, CRLF).")
+    ] = None,
 ) -> None:
-    """List the cdb capture scripts, or print one (save it and run it with $$><)."""
+    """List the cdb capture scripts, or print one (save it with --out and run it with $$><)."""
     from rich.table import Table
 
-    from .scripts import all_scripts, get_script
+    from .scripts import all_scripts, get_script, script_bytes
 
     if name is None:
         table = Table(title="cdb capture scripts (run in cdb with $$><path)", title_justify="left")
@@ -930,13 +984,25 @@ def scripts(
             table.add_row(s.name, s.breaks_at, s.summary)
         out.print(table)
         folder = all_scripts()[0].path.parent if all_scripts() else None
-        out.print(f"in {folder}; `aclight scripts NAME > NAME.cdb` saves one", markup=False, soft_wrap=True)
+        out.print(f"in {folder}; `aclight scripts NAME --out NAME.cdb` saves one for cdb", markup=False,
+                  soft_wrap=True)
         return
     try:
         chosen = get_script(name)
     except AclightError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
-    sys.stdout.write(chosen.path.read_text(encoding="utf-8"))
+    data = script_bytes(chosen)
+    if out_file is None:
+        sys.stdout.write(data.decode("ascii").replace("\r\n", "\n"))
+        return
+    try:
+        out_file.write_bytes(data)
+    except OSError as exc:
+        from .errors import input_error
+
+        raise fail(str(input_error(out_file, exc, "file to write")), EXIT_INPUT) from None
+    err.print(f"wrote {out_file} ({len(data)} bytes); in cdb: $$><{out_file.resolve()}", markup=False,
+              soft_wrap=True)
 
 
 @app.command()
@@ -1062,7 +1128,7 @@ def bench_parse(
 def bench_diff(
     capture_file: Annotated[
         str, typer.Argument(metavar="CAPTURE", help="The capture to diff.")
-    ] = "captures/holtburg-meeting-hall.log",
+    ] = "hall",
     runs: Annotated[int, typer.Option(help="Runs to take the median of.")] = 5,
     as_json: Annotated[bool, typer.Option("--json", help="Figures as JSON.")] = False,
 ) -> None:

@@ -2,116 +2,545 @@
 
 The log grows in bursts and can end in the middle of a line; the stream decoder keeps the
 unfinished line until its end arrives, so a half-written line is never parsed.
+
+The view keeps the newest world_lights dump on screen (other scripts' hits go to a status
+line), fits the terminal's height, waits for a log that does not exist yet, and starts
+again from the top when cdb restarts the log under the same name.
 """
 
 from __future__ import annotations
 
-import subprocess
+import os
+import queue
+import sys
+import threading
 import time
+from collections.abc import Callable
+from contextlib import nullcontext
+from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
-from rich.console import Console, Group
+from rich.console import Console, ConsoleOptions, Group, RenderResult
 from rich.live import Live
+from rich.segment import Segment
 from rich.text import Text
 
 from . import report
 from .errors import InputError
 from .parse import FrameStream, capture_of
-from .schemas import Capture, Frame
+from .parse.text import Decoder, sniff_encoding
+from .schemas import Capture, Diagnostic, Frame
+
+READ_BYTES = 1 << 20
+HEAD_BYTES = 256
+"""The first bytes of the log, read again at each poll: a log rewritten from its start
+under the same name no longer begins with them."""
+SNIFF_BYTES = 4096
+CUT_OFF_CODES = frozenset({"truncated", "missing-slot", "missing-field"})
+"""What a dump that stops part way leaves behind: its last line unfinished, slots the
+counts promise and fields of a slot never reached."""
 
 
-def _view(source: str, latest: Frame | None, frames: int, problems: int, state: str) -> Group:
-    status = Text(
-        f"{state} {source}: {frames} frames, {problems} problems — Ctrl-C stops", style="dim"
-    )
-    if latest is None:
-        return Group(Text("waiting for the first complete dump…", style="dim"), status)
-    return Group(report.frame_view(latest, source), status)
+# -- reading ---------------------------------------------------------------------------------
+class _SettlingDecoder(Decoder):
+    """The stream's decoder, which picks the encoding from fewer than 4096 bytes once told
+    the log is idle: a small hit would otherwise stay unread while cdb sits at the next
+    breakpoint. It decodes up to the last complete line, so no character is cut."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.held = b""
+        self.settle = False
+
+    def feed(self, data: bytes, final: bool = False) -> str:
+        if self.encoding is not None:
+            return super().feed(data, final)
+        self.held += data
+        if final or len(self.held) >= SNIFF_BYTES:
+            data, self.held = self.held, b""
+            return super().feed(data, final)
+        if not self.settle:
+            return ""
+        encoding, bom = sniff_encoding(self.held)
+        cut = _after_last_line_end(self.held, encoding, bom)
+        if cut <= bom or sniff_encoding(self.held[:cut])[0] != encoding:
+            return ""
+        head, rest = self.held[:cut], self.held[cut:]
+        self.held = b""
+        return super().feed(head, final=True) + super().feed(rest)
 
 
-def _wait_for(path: Path, wait: float, alive=lambda: True) -> None:
-    deadline = time.monotonic() + wait
+def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
+    if encoding not in ("utf-16-le", "utf-16-be"):
+        return data.rfind(b"\n") + 1
+    end = b"\n\x00" if encoding == "utf-16-le" else b"\x00\n"
+    at = data.rfind(end)
+    while at >= 0 and (at - bom) % 2:
+        at = data.rfind(end, 0, at + 1)
+    return at + 2 if at >= 0 else 0
+
+
+def _new_stream(source: str) -> FrameStream:
+    stream = FrameStream(None, source)  # type: ignore[arg-type]  # fed, never read
+    stream.decoder = _SettlingDecoder()
+    return stream
+
+
+def _identity(st: os.stat_result) -> tuple:
+    """Which file this is. The inode (a file index on Windows) and, where the system keeps
+    one, the creation time; on Linux st_ctime changes at every write, so it is not used."""
+    born = getattr(st, "st_birthtime", None)
+    if born is None and sys.platform == "win32":
+        born = st.st_ctime
+    return st.st_dev, st.st_ino, born
+
+
+class _LogFile:
+    """The log at a path: what was appended since the last read, and whether the file at
+    the path is still the one being read."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        try:
+            self.handle = path.open("rb")
+        except OSError as exc:
+            raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+        self.identity = _identity(os.fstat(self.handle.fileno()))
+        self.offset = 0
+        self.head = b""
+
+    def read(self, size: int = READ_BYTES) -> bytes:
+        """Up to `size` bytes (-1: all there is)."""
+        data = self.handle.read(size)
+        if data:
+            if len(self.head) < HEAD_BYTES:
+                self.head += data[: HEAD_BYTES - len(self.head)]
+            self.offset += len(data)
+        return data
+
+    def restarted(self) -> bool:
+        """Truncated below what was read, replaced by another file (renamed over it, or
+        deleted and created again), or rewritten from its start."""
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            return False  # gone for now: what was read stands, and a new one is noticed
+        if _identity(st) != self.identity or st.st_size < self.offset:
+            return True
+        if not self.head:
+            return False
+        self.handle.seek(0)
+        now = self.handle.read(len(self.head))
+        self.handle.seek(self.offset)
+        return now != self.head
+
+    def replaced(self) -> bool:
+        try:
+            return _identity(os.stat(self.path)) != self.identity
+        except OSError:
+            return True
+
+    def close(self) -> None:
+        self.handle.close()
+
+
+class _Pipe:
+    """Standard input (or any stream that blocks) read by a thread, so that the loop can
+    stop at a timeout or Ctrl-C while no data comes."""
+
+    def __init__(self, stream: BinaryIO) -> None:
+        self.chunks: queue.Queue[bytes | None] = queue.Queue()
+        self.done = False
+        self.error: OSError | None = None
+        threading.Thread(target=self._pump, args=(stream,), daemon=True, name="aclight-stdin").start()
+
+    def _pump(self, stream: BinaryIO) -> None:
+        # A real descriptor is read with os.read: a thread blocked inside the buffered
+        # reader would hold its lock, and the interpreter aborts at exit waiting for it.
+        try:
+            fd = stream.fileno()
+        except (AttributeError, OSError, ValueError):
+            fd = None
+        if fd is not None:
+            def read(size: int) -> bytes:
+                return os.read(fd, size)
+        else:
+            read = getattr(stream, "read1", None) or stream.read
+        try:
+            while data := read(1 << 16):
+                self.chunks.put(data)
+        except OSError as exc:
+            self.error = exc
+        except ValueError:  # closed under us
+            pass
+        finally:
+            self.chunks.put(None)
+
+    def read(self, wait: float) -> bytes | None:
+        """What arrived within `wait` seconds (b"" if nothing did); None at the end."""
+        if self.done:
+            return None
+        parts: list[bytes] = []
+        size = 0
+        try:
+            item = self.chunks.get(timeout=wait) if wait > 0 else self.chunks.get_nowait()
+            while True:
+                if item is None:
+                    self.done = True
+                    break
+                parts.append(item)
+                size += len(item)
+                if size >= READ_BYTES:
+                    break
+                item = self.chunks.get_nowait()
+        except queue.Empty:
+            pass
+        if parts:
+            return b"".join(parts)
+        return None if self.done else b""
+
+
+def _finish(stream: FrameStream) -> tuple[list[Frame], Frame | None, list[Diagnostic], list[Diagnostic]]:
+    """End of input: (frames the end completed, the last of them if it was cut off, the
+    diagnostics to keep, the ones the cut caused)."""
+    before = {id(d) for d in stream.diagnostics}
+    tail = stream.finish()
+    after = stream.diagnostics
+    if not tail:
+        return tail, None, after, []
+    last = tail[-1]
+    caused = [
+        d for d in after
+        if id(d) not in before and d.code in CUT_OFF_CODES and (d.line is None or d.line >= last.line)
+    ]
+    if not caused:
+        return tail, None, after, []
+    caused_ids = {id(d) for d in caused}
+    return tail[:-1], last, [d for d in after if id(d) not in caused_ids], caused
+
+
+def _is_world(frame: Frame) -> bool:
+    """A dump of world_lights itself (its counts), not of one light or other state."""
+    return bool(frame.lights) and frame.num_static_lights is not None
+
+
+# -- the view --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Status:
+    source: str
+    state: str = "following"
+    shown: Frame | None = None  # the light table's frame
+    last: Frame | None = None  # the newest hit, on the status line when it is not `shown`
+    frames: int = 0
+    earlier: int = 0  # of them, read before the log last restarted
+    problems: int = 0
+    note: str | None = None
+    waited: float | None = None  # seconds waited for the log to appear, while it does not
+    wait: float = 0.0
+
+
+class _View:
+    """The watch screen, fitted to the console's height when it is drawn: the summary and
+    the status lines always, the light table whole if it fits, else compact (every
+    dynamic light and as many static ones as fit, in slot order)."""
+
+    def __init__(self, status: _Status) -> None:
+        self.status = status
+        self._drawn: dict[tuple, list[Segment]] = {}
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        key = (options.max_width, options.size.height, console.is_terminal)
+        if key not in self._drawn:
+            items = self.items(console, options)
+            lines = console.render_lines(Group(*items), options.update(height=None), pad=False)
+            segments: list[Segment] = []
+            for line in lines:
+                segments += line
+                segments.append(Segment.line())
+            self._drawn[key] = segments
+        yield from self._drawn[key]
+
+    def footer(self) -> list:
+        s = self.status
+        items: list = []
+        if s.last is not None and s.last is not s.shown:
+            items.append(report.hit_line(s.last))
+        if s.note:
+            items.append(Text(s.note, style="yellow"))
+        counts = f"{s.frames} frame{'' if s.frames == 1 else 's'}"
+        if s.earlier:
+            counts += f" ({s.earlier} before the log restarted)"
+        problems = f"{s.problems} problem{'' if s.problems == 1 else 's'}"
+        line = Text(f"{s.state} {s.source}: {counts}, {problems}", style="dim")
+        if s.state == "following":
+            line.append(" — Ctrl-C stops")
+        items.append(line)
+        return items
+
+    def items(self, console: Console, options: ConsoleOptions) -> list:
+        s = self.status
+        if s.waited is not None:
+            return [report.waiting_for_log(s.source, s.waited, s.wait)]
+        frame = s.shown
+        if frame is None:
+            return [Text("waiting for the first complete dump…", style="dim"), *self.footer()]
+        bottom = [report.frame_header(frame), report.path_summary(frame)]
+        extra = report.other_contents(frame)
+        if extra is not None:
+            bottom.append(extra)
+        bottom += self.footer()
+        full = [report.lights_table(frame, s.source), *bottom]
+        if not console.is_terminal:
+            return full  # no screen to fit: the whole table
+        measure = options.update(height=None)
+
+        def height(parts: list) -> int:
+            return len(console.render_lines(Group(*parts), measure, pad=False))
+
+        budget = max(1, options.size.height - 1)  # the line the cursor rests on
+        if height(full) <= budget:
+            return full
+        room = budget - height(bottom)
+        statics = [light for light in frame.lights if light.list == "static"]
+        others = [light for light in frame.lights if light.list != "static"]
+
+        def part(k: int) -> list:
+            hidden = statics[k:]
+            items: list = [report.lights_table_part(frame, statics[:k] + others, s.source)]
+            if hidden:
+                items.append(report.hidden_lights_note(hidden))
+            return items
+
+        every = part(len(statics))  # all of them, without the legend
+        if height(every) <= room:
+            return every + bottom
+        k = max(0, min(len(statics) - 1, room - height(part(0))))  # a row a light
+        while k > 0 and height(part(k)) > room:
+            k -= 1
+        chosen = part(k)
+        if height(chosen) > room:  # not even the dynamic lights: the title and a note
+            chosen = [
+                Text(report.frame_title(frame, s.source), style="bold"),
+                report.hidden_lights_note(frame.lights),
+            ]
+        return chosen + bottom
+
+
+# -- following -------------------------------------------------------------------------------
+class _Follower:
+    def __init__(self, source: str, on_frame: Callable[[Frame], None] | None, live: Live | None) -> None:
+        self.source = source
+        self.on_frame = on_frame
+        self.live = live
+        self.stream = _new_stream(source)
+        self.frames: list[Frame] = []  # of the log as it is now
+        self.earlier = 0
+        self.restarts = 0
+        self.shown: Frame | None = None
+        self.last: Frame | None = None
+        self.note: str | None = None
+        self.state = "following"
+        self.problems: int | None = None  # the capture's count, once it is made
+
+    def status(self, **changes) -> _Status:
+        return _Status(
+            source=self.source, state=self.state, shown=self.shown, last=self.last,
+            frames=self.earlier + len(self.frames), earlier=self.earlier,
+            problems=len(self.stream.diagnostics) if self.problems is None else self.problems,
+            note=self.note, **changes,
+        )
+
+    def draw(self, refresh: bool = True, **changes) -> None:
+        if self.live is not None:
+            self.live.update(_View(self.status(**changes)), refresh=refresh)
+
+    def show(self, frame: Frame) -> None:
+        if _is_world(frame) or (frame.lights and (self.shown is None or not _is_world(self.shown))):
+            self.shown = frame
+        self.last = frame
+
+    def take(self, frames: list[Frame]) -> None:
+        """Frames completed: counted, handed on, shown."""
+        if not frames:
+            return
+        for frame in frames:
+            self.frames.append(frame)
+            if self.on_frame is not None:
+                self.on_frame(frame)
+            self.show(frame)
+        if self.restarts:
+            self.note = None  # the restarted log has its own frames now
+        self.draw()
+
+    def feed(self, data: bytes) -> None:
+        self.take(self.stream.feed(data))
+
+    def idle(self) -> None:
+        """No new data: a short log's encoding can be settled now."""
+        decoder = self.stream.decoder
+        if isinstance(decoder, _SettlingDecoder) and decoder.encoding is None and decoder.held:
+            decoder.settle = True
+            self.feed(b"")
+
+    def restart(self) -> None:
+        """The log began again: the old one's frames stay counted, the new one is read
+        from its start."""
+        tail, cut, _, _ = _finish(self.stream)
+        self.take(tail)
+        self.earlier += len(self.frames) + (cut is not None)
+        self.frames = []
+        self.stream = _new_stream(self.source)
+        self.restarts += 1
+        times = "" if self.restarts == 1 else f" ({self.restarts} times)"
+        self.note = f"log restarted{times}: reading from the start"
+        self.draw()
+
+    def end(self) -> Capture:
+        tail, cut, kept, caused = _finish(self.stream)
+        self.take(tail)
+        diagnostics = kept
+        if cut is not None:
+            self.frames.append(cut)
+            if (_is_world(cut) and not (self.shown and _is_world(self.shown))) or (
+                self.shown is None and cut.lights
+            ):
+                self.shown = cut  # as far as it goes: nothing better to show
+            if self.last is None:
+                self.last = cut
+            many = f"{len(caused)} problem{'s' if len(caused) > 1 else ''}"
+            if self.shown is None:
+                self.note = f"the last dump was cut off (frame {cut.index}); no complete frame to show"
+                message = f"{self.note} (aclight parse lists its {many})"
+            elif self.shown is cut:
+                self.note = f"the last dump was cut off; showing frame {cut.index}"
+                message = f"{self.note} as far as it goes (aclight parse lists its {many})"
+            else:
+                self.note = f"the last dump was cut off; showing frame {self.shown.index}"
+                message = f"{self.note} (frame {cut.index} stops part way; aclight parse lists its {many})"
+            collapsed = Diagnostic.model_construct(
+                line=cut.line, severity="warning", code="cut-off", message=message, light=None
+            )
+            diagnostics = sorted([*kept, collapsed], key=lambda d: (d.line is None, d.line or 0))
+        capture = capture_of(self.stream, self.frames).model_copy(update={"diagnostics": diagnostics})
+        self.state = "read"
+        self.problems = len(diagnostics)
+        self.draw()
+        return capture
+
+
+def _wait_for(path: Path, wait: float, alive: Callable[[], bool], tick: Callable[[float], None]) -> None:
+    started = time.monotonic()
     while not path.exists():
-        if time.monotonic() > deadline or not alive():
+        waited = time.monotonic() - started
+        if waited > wait or not alive():
             raise InputError(f"{path}: no such file (waited {wait:g} s for it to appear)")
+        tick(waited)
         time.sleep(0.05)
 
 
 def follow(
     log: str,
-    console: Console,
+    console: Console | None = None,
     interval: float = 0.2,
     wait: float = 30.0,
     timeout: float | None = None,
-    alive=None,
+    alive: Callable[[], bool] | None = None,
+    *,
+    on_frame: Callable[[Frame], None] | None = None,
+    show: bool = True,
+    stdin: BinaryIO | None = None,
+    stop: Callable[[int], str | None] | None = None,
+    ended: list[str] | None = None,
 ) -> Capture:
-    """Read `log` as it grows until `quit:`, Ctrl-C, `timeout`, or `alive()` turning false."""
-    path = Path(log)
-    _wait_for(path, wait, alive or (lambda: True))
-    try:
-        handle = path.open("rb")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
-    stream = FrameStream(handle, str(path))
-    frames: list[Frame] = []
-    latest: Frame | None = None
-    started = time.monotonic()
+    """Read `log` as it grows until `quit:`, Ctrl-C, `timeout`, or `alive()` turning false.
 
-    def show(state: str) -> Group:
-        return _view(str(path), latest, len(frames), len(stream.diagnostics), state)
+    `log` "-" reads standard input (or `stdin`) until its end. A missing log is waited for
+    `wait` seconds (then InputError); a log truncated or replaced under the same name is
+    read again from its start. `on_frame` gets each completed frame once, as it completes
+    (not a dump cut off at the end). `show` False draws nothing (for --json). `stop`,
+    given the count of frames completed, returns a reason to stop or None; `ended`, when
+    given, gets why following ended ("quit", "timeout", "writer gone", "end of input",
+    "interrupt", or stop's reason).
 
-    with handle, Live(show("following"), console=console, refresh_per_second=8) as live:
+    Returns the log as it is now (since its last restart); a dump cut off at the end keeps
+    its frame, with the problems the cut caused as one `cut-off` warning.
+    """
+    from_stdin = log == "-"
+    source = "<stdin>" if from_stdin else str(Path(log))
+    first = _Status(source)
+    if not from_stdin and not Path(log).exists():
+        first = _Status(source, waited=0.0, wait=wait)
+    live = Live(_View(first), console=console, refresh_per_second=8) if show else None
+    follower = _Follower(source, on_frame, live)
+    pipe: _Pipe | None = None
+    file: _LogFile | None = None
+    still = alive or (lambda: True)
+    with live if live is not None else nullcontext():
+        if from_stdin:
+            pipe = _Pipe(stdin if stdin is not None else sys.stdin.buffer)
+        else:
+            path = Path(log)
+            shown_second = [-1]
+
+            def tick(waited: float) -> None:
+                if int(waited) != shown_second[0]:
+                    shown_second[0] = int(waited)
+                    follower.draw(waited=waited, wait=wait)
+
+            try:
+                _wait_for(path, wait, still, tick)
+            except KeyboardInterrupt:
+                raise InputError(f"{path}: no such file (stopped while waiting for it)") from None
+            file = _LogFile(path)
+            follower.draw()
+        started = time.monotonic()
+        why = "interrupt"
         try:
             while True:
-                data = handle.read(1 << 20)
-                if data:
-                    new = stream.feed(data)
-                    if new:
-                        frames.extend(new)
-                        latest = next((f for f in reversed(new) if f.lights), new[-1])
-                        live.update(show("following"))
-                    if stream.parser.ended:
+                if stop is not None:
+                    reason = stop(follower.earlier + len(follower.frames))
+                    if reason is not None:
+                        why = reason
                         break
+                if file is not None and file.restarted():
+                    if file.replaced():
+                        follower.feed(file.read(-1))  # what was written before it went
+                    file.close()
+                    file = _LogFile(file.path)
+                    follower.restart()
                     continue
+                data = file.read() if file is not None else pipe.read(interval)  # type: ignore[union-attr]
+                if data is None:
+                    why = "end of input"
+                    break  # the end of standard input
+                if data:
+                    follower.feed(data)
+                    if follower.stream.parser.ended:
+                        why = "quit"
+                        break
                 if timeout is not None and time.monotonic() - started > timeout:
+                    why = "timeout"
                     break
+                if data:
+                    continue
+                follower.idle()
                 if alive is not None and not alive():
                     # The writer is gone: one last read picks up what it flushed on exit.
-                    rest = handle.read()
+                    rest = file.read(-1) if file is not None else pipe.read(0)  # type: ignore[union-attr]
                     if rest:
-                        frames.extend(stream.feed(rest))
+                        follower.feed(rest)
+                    why = "writer gone"
                     break
-                time.sleep(interval)
+                if file is not None:
+                    time.sleep(interval)
         except KeyboardInterrupt:
             pass
-        frames.extend(stream.finish())
-        with_lights = [f for f in frames if f.lights]
-        latest = with_lights[-1] if with_lights else (frames[-1] if frames else None)
-        live.update(show("read"))
-    return capture_of(stream, frames)
-
-
-def cdb_argv(cdb: str, pid: int, script: Path, log: str) -> list[str]:
-    """cdb attached to `pid`, logging to `log`, running `script` first."""
-    return [cdb, "-p", str(pid), "-logo", log, "-c", f"$$><{script}"]
-
-
-def run_capture(
-    cdb: str, pid: int, script: Path, log: str, console: Console, interval: float = 0.2
-) -> tuple[Capture, int]:
-    """Start cdb (arguments as a list, never through a shell) and follow its log."""
-    Path(log).unlink(missing_ok=True)
-    process = subprocess.Popen(
-        cdb_argv(cdb, pid, script, log),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        capture = follow(
-            log, console, interval=interval, wait=30.0, alive=lambda: process.poll() is None
-        )
-    finally:
-        if process.poll() is None:
-            process.terminate()
-        code = process.wait()
-    return capture, code
+        finally:
+            if file is not None:
+                file.close()
+        if pipe is not None and pipe.error is not None:
+            raise InputError(f"<stdin>: read failed ({pipe.error.strerror})")
+        if ended is not None:
+            ended.append(why)
+        return follower.end()

@@ -791,3 +791,60 @@ def cold_start_table(rows) -> Table:
             f"{r.target_s:.1f}", f"[{style}]{r.median_s / r.target_s:.2f}×[/]",
         )
     return table
+
+
+# -- watch: a live view that fits the terminal --------------------------------------------
+def lights_table_part(frame: Frame, shown: Sequence[Light], source: str | None = None) -> Table:
+    """The frame's light table with only the lights `shown` and no legend: the compact
+    form for a terminal too short for every row (the rows left out are named by
+    `hidden_lights_note`)."""
+    table = lights_table(frame.model_copy(update={"lights": list(shown)}), source)
+    table.caption = None
+    return table
+
+
+def _slot_span(lights: Sequence[Light]) -> str:
+    first, last = slot_label(lights[0].list, lights[0].index), slot_label(lights[-1].list, lights[-1].index)
+    return first if len(lights) == 1 else f"{first}–{last}"
+
+
+def hidden_lights_note(hidden: Sequence[Light]) -> Text:
+    """`… S12–S37 not shown (26 static lights; …)`: the lights a compact table left out."""
+    spans, counts = [], []
+    for list_name in ("static", "dynamic"):
+        of_list = [light for light in hidden if light.list == list_name]
+        if of_list:
+            spans.append(_slot_span(of_list))
+            counts.append(f"{len(of_list)} {list_name}")
+    noun = "light" if len(hidden) == 1 else "lights"
+    return Text(
+        f"… {', '.join(spans)} not shown ({' and '.join(counts)} {noun};"
+        " widen/heighten the terminal or use aclight parse)",
+        style="yellow",
+    )
+
+
+def hit_line(frame: Frame) -> Text:
+    """One line for a hit that is not the world's lights: which it was, what it dumped."""
+    out = Text("last hit: ", style="bold")
+    out.append(f"frame {frame.index} — {frame.trigger or 'no breakpoint named'} (line {frame.line}): ")
+    parts = []
+    if frame.lights:
+        labels = [slot_label(light.list, light.index) for light in frame.lights]
+        shown = ", ".join(labels[:8]) + (f" and {len(labels) - 8} more" if len(labels) > 8 else "")
+        parts.append(f"light{'s' if len(labels) > 1 else ''} {shown}")
+    contents = other_contents(frame)
+    if contents is not None:
+        parts.append(contents.plain)
+    out.append("; ".join(parts) or "nothing dumped")
+    out.no_wrap = True
+    out.overflow = "ellipsis"
+    return out
+
+
+def waiting_for_log(source: str, waited: float, wait: float) -> Group:
+    """The screen while the log does not exist yet."""
+    return Group(
+        Text(f"waiting for {source} to appear ({waited:.0f} s) — is cdb writing it with .logopen?"),
+        Text(f"giving up after {wait:g} s — Ctrl-C stops", style="dim"),
+    )

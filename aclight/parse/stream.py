@@ -379,6 +379,10 @@ class CaptureParser:
             self._boundary(fields[0], line, site=True)
             return
         if kind == "end":
+            # the dump of this hit is complete: the frame is finished now, not at the next
+            # hit, so a live view shows it while cdb waits at the next breakpoint
+            if not self._frame.empty:
+                self._boundary(None, line)
             return
         if not all(_HEX8.match(f) for f in fields):
             bad = next(f for f in fields if not _HEX8.match(f))
