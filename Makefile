@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 # The diff exits 1 when walls differ (its gate for acdream's CI); here that is the expected result.
 # It also draws the hall as retail and acdream before Fix D put it on screen, in demo.png.
 demo: $(STAMP)
-	$(BIN)/aclight diff captures/holtburg-meeting-hall.log --render demo.png || [ $$? -eq 1 ]
+	$(BIN)/aclight diff aclight/data/holtburg-meeting-hall.log --render demo.png || [ $$? -eq 1 ]
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -384,7 +384,7 @@ def _field(value: int | str | None) -> str:
 
 
 def record(kind: str, *fields: int | str | None) -> str:
-    """One `.printf` record of captures/scripts/RECORDS.md: ints as %08x, None as
+    """One `.printf` record of aclight/data/scripts/RECORDS.md: ints as %08x, None as
     ``????????``, strings as they are."""
     return " ".join([RECORD_TAG, kind, *(_field(f) for f in fields)])
 

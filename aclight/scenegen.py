@@ -34,6 +34,7 @@ from aclight.engines.base import (
     VertexArrays,
     quaternion_matrix,
 )
+from aclight.bundled import hall_capture
 from aclight.errors import AclightError, ChoiceError, InputError
 
 ORANGE = (1.0, 0.588, 0.314)
@@ -52,7 +53,7 @@ TORCH_HEIGHT = (1.5, 3.0)
 AMBIENT = (0.2, 0.2, 0.2)
 """§4: a sealed interior's ambient."""
 
-HALL_CAPTURE = Path(__file__).resolve().parent.parent / "captures" / "holtburg-meeting-hall.log"
+HALL_CAPTURE = hall_capture()
 
 
 class SceneError(AclightError, ValueError):

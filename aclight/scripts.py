@@ -1,4 +1,5 @@
-"""The cdb capture scripts shipped in captures/scripts/, found and described."""
+"""The cdb capture scripts shipped in the package (aclight/data/scripts/), found and
+described, and written out in a form cdb reads."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ from pathlib import Path
 
 from .errors import ChoiceError
 
-SCRIPT_DIR = Path(__file__).resolve().parent.parent / "captures" / "scripts"
+from .bundled import scripts_dir
+
+SCRIPT_DIR = scripts_dir()
 
 # name -> (function it breaks at, what it captures)
 SCRIPTS = {
@@ -40,6 +43,18 @@ class Script:
 
 def all_scripts() -> list[Script]:
     return [Script(n, b, s, SCRIPT_DIR / f"{n}.cdb") for n, (b, s) in SCRIPTS.items()]
+
+
+def script_bytes(script: Script) -> bytes:
+    """The script as cdb reads it from a file: ASCII, CRLF line ends (what Windows tools
+    write; cdb takes LF too). A non-ASCII character would reach cdb as the code page's
+    guess, so it is refused rather than written."""
+    text = script.path.read_text(encoding="utf-8")
+    try:
+        data = text.encode("ascii")
+    except UnicodeEncodeError as exc:
+        raise ValueError(f"{script.path.name}: character {text[exc.start]!r} is not ASCII") from None
+    return data.replace(b"\r\n", b"\n").replace(b"\n", b"\r\n")
 
 
 def get_script(name: str) -> Script:

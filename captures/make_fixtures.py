@@ -552,7 +552,7 @@ def df_rows() -> Fixture:
 
 
 def _world_records(mem, sc: Scene) -> list[str]:
-    """What captures/scripts/world_lights.cdb prints at one DrawEnvCell hit."""
+    """What aclight/data/scripts/world_lights.cdb prints at one DrawEnvCell hit."""
     ns, nd = len(sc.statics), len(sc.dynamics)
     out = [w.record_begin("DrawEnvCell"), *w.records_mem(mem, WORLD, 10)]
     out += [*w.records_mem(mem, WORLD + 0x104, 1), *w.records_mem(mem, WORLD + 0x35A8, 1)]
@@ -615,7 +615,7 @@ def printf_records() -> Fixture:
     s.add(w.log_closed(log))
     return Fixture(
         "printf-records.log",
-        "the project's own `.printf` records (captures/scripts/RECORDS.md) as the scripts "
+        "the project's own `.printf` records (aclight/data/scripts/RECORDS.md) as the scripts "
         "print them: two DrawEnvCell frames from world_lights.cdb (header 10 dwords, the "
         "two counts, 55 dwords a live slot, the sorted pointers), a minimize_envcell_lighting "
         "frame with hwslot records after each, one bake frame with cell/vtx/tri from "

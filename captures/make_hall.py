@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Write captures/holtburg-meeting-hall.log: a SYNTHETIC cdb session log of the meeting hall in
-Holtburg, as the four scripts in captures/scripts/ would print it.
+"""Write aclight/data/holtburg-meeting-hall.log: a SYNTHETIC cdb session log of the meeting hall in
+Holtburg, as the four scripts in aclight/data/scripts/ would print it.
 
-    python captures/make_hall.py [OUTPUT]        (default: captures/holtburg-meeting-hall.log)
+    python captures/make_hall.py [OUTPUT]        (default: aclight/data/holtburg-meeting-hall.log)
 
 Standalone and deterministic: standard library only, and it does NOT import aclight, so that
 the values in the log are independent of the code they are used to test. The log is never
@@ -74,7 +74,7 @@ import struct
 import sys
 from pathlib import Path
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "holtburg-meeting-hall.log"
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "aclight" / "data" / "holtburg-meeting-hall.log"
 
 # --------------------------------------------------------------------------------------
 # float32 helpers

@@ -38,7 +38,7 @@ from aclight.evaluate import evaluate_frame, scene_frame  # noqa: E402
 from aclight.imports import renderdoc as rd  # noqa: E402
 from aclight.parse import read_capture  # noqa: E402
 
-HALL = HERE / "holtburg-meeting-hall.log"
+HALL = HERE.parent / "aclight" / "data" / "holtburg-meeting-hall.log"
 CELL = 0xA9B40100
 MEMBER = "player"
 FIGURES = 5

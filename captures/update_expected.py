@@ -21,13 +21,19 @@ def expected_document(log: Path) -> str:
     return json.dumps(json.loads(capture.model_dump_json()), indent=1, sort_keys=True) + "\n"
 
 
+BUNDLED = [ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"]
+"""Captures that ship inside the package; their expected files stay here in captures/."""
+
+
 def all_logs() -> list[Path]:
-    return sorted((ROOT / "captures").glob("*.log")) + sorted(
+    return sorted((ROOT / "captures").glob("*.log")) + BUNDLED + sorted(
         (ROOT / "captures" / "fixtures").glob("*.log")
     )
 
 
 def expected_path(log: Path) -> Path:
+    if log in BUNDLED:
+        return ROOT / "captures" / f"{log.stem}.expected.json"
     return log.with_suffix(".expected.json")
 
 

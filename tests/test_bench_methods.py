@@ -23,7 +23,7 @@ from aclight.errors import InputError
 from aclight.methods import METHODS
 
 STEP = 1 / 255
-HALL = str(ROOT / "captures" / "holtburg-meeting-hall.log")
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
 runner = CliRunner()
 
 

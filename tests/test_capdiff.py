@@ -29,7 +29,7 @@ from aclight.errors import AclightError
 from aclight.parse import read_capture
 from aclight.schemas import Capture, D3DLight, Frame, Light
 
-from conftest import CAPTURES
+from conftest import CAPTURES, ROOT
 
 NAN = math.nan
 TORCH = (1.0, 0.588, 0.314)  # orange wall torch
@@ -759,7 +759,7 @@ def test_wider_position_tolerance_matches_the_5cm_light():
 
 # ----------------------------------------------------------------------------- real capture
 
-HALL = CAPTURES / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 
 
 @pytest.fixture(scope="module")

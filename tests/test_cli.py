@@ -12,7 +12,7 @@ from aclight import __version__
 from aclight.cli import EXIT_FINDINGS, EXIT_INPUT, EXIT_OK, EXIT_USAGE, app
 
 runner = CliRunner()
-HALL = str(ROOT / "captures" / "holtburg-meeting-hall.log")
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
 
 
 def run(*args, input=None):

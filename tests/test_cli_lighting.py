@@ -14,7 +14,7 @@ from aclight.cli import EXIT_FINDINGS, EXIT_INPUT, EXIT_OK, EXIT_USAGE, app
 from aclight.engines import ENGINES
 
 runner = CliRunner()
-HALL = str(ROOT / "captures" / "holtburg-meeting-hall.log")
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
 
 
 def flat(text: str) -> str:
@@ -172,7 +172,7 @@ def test_eval_without_cells_or_lights_is_an_input_error():
 def test_cells_without_triangles_are_not_a_passing_gate(tmp_path):
     """A log cut off before the triangles: no wall can be compared, so diff must not exit 0
     ("0 of 0 walls differ") but say why, with the parser's own diagnostics."""
-    data = (ROOT / "captures" / "holtburg-meeting-hall.log").read_bytes()
+    data = (ROOT / "aclight" / "data" / "holtburg-meeting-hall.log").read_bytes()
     cut = tmp_path / "cut.log"
     cut.write_bytes(data[:data.index(b"ACL1 tri ")])
     for command in ("diff", "eval"):
@@ -187,7 +187,7 @@ def test_cells_without_triangles_are_not_a_passing_gate(tmp_path):
 def test_no_wall_whose_colour_differs_is_called_matches(b):
     from pathlib import Path
 
-    folder = Path(HALL).parent / "renderdoc"
+    folder = ROOT / "captures" / "renderdoc"
     spec = f"renderdoc:{folder / 'vs-out.csv'},vsin={folder / 'vs-in.csv'}" if b == "renderdoc" else b
     doc = json.loads(run("diff", "--json", "--b", spec, HALL).stdout)
     tolerance = doc["tolerance_steps"]

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from aclight.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
-HALL = str(ROOT / "captures" / "holtburg-meeting-hall.log")
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
 runner = CliRunner()
 
 

@@ -596,7 +596,7 @@ def test_attach_cells_puts_each_cell_with_the_latest_earlier_lights():
     assert [n.code for n in notes] == ["cell-without-lights"]
 
 
-HALL = Path(__file__).resolve().parent.parent / "captures" / "holtburg-meeting-hall.log"
+HALL = Path(__file__).resolve().parent.parent / "aclight" / "data" / "holtburg-meeting-hall.log"
 
 
 @pytest.mark.skipif(not HALL.exists(), reason="the meeting-hall capture is not in this checkout")

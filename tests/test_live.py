@@ -16,7 +16,7 @@ from aclight.cli import EXIT_FINDINGS, EXIT_INPUT, EXIT_OK, app
 from aclight.scripts import get_script
 from aclight.capture import cdb_argv
 
-HALL = ROOT / "captures" / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 runner = CliRunner()
 
 

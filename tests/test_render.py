@@ -26,7 +26,7 @@ from aclight.render import (
 )
 
 ROOT = Path(__file__).resolve().parent.parent
-HALL = ROOT / "captures" / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 ENGINES = ["retail", "acdream", "acdream-fixd"]
 
 # one big right triangle: vertex 0 top left, 1 top right, 2 bottom left (pixel coordinates)
@@ -257,7 +257,7 @@ def test_cli_render_and_diff_render_write_pictures(tmp_path):
     from aclight.cli import app
 
     runner = CliRunner()
-    hall = str(Path(__file__).resolve().parents[1] / "captures" / "holtburg-meeting-hall.log")
+    hall = str(Path(__file__).resolve().parents[1] / "aclight" / "data" / "holtburg-meeting-hall.log")
     out = tmp_path / "plan.png"
     result = runner.invoke(app, ["render", hall, "-o", str(out)])
     assert result.exit_code == 0, result.output

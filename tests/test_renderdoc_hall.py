@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 from aclight.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
-HALL = str(ROOT / "captures" / "holtburg-meeting-hall.log")
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
 FOLDER = ROOT / "captures" / "renderdoc"
 SPEC = (f"renderdoc:{FOLDER / 'vs-out.csv'},vsin={FOLDER / 'vs-in.csv'},"
         f"lightset={FOLDER / 'light-set.bin'},lights={FOLDER / 'global-lights.bin'}")

@@ -35,7 +35,7 @@ from aclight.schemas import Capture
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "captures" / "fixtures"
-HALL = ROOT / "captures" / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 LOGS = {p.name: p for p in [*sorted(FIXTURES.glob("*.log")), HALL]}
 NAMES = sorted(LOGS)
 

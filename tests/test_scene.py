@@ -15,7 +15,7 @@ from aclight.scene import SceneError, load_scene, parse_scene
 from aclight.schemas import Cell, Placement
 
 EXAMPLE = ROOT / "captures" / "scenes" / "meeting-hall-annex.toml"
-HALL = ROOT / "captures" / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 
 BOX_CELL = """\
 version = 1

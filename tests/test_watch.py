@@ -21,7 +21,7 @@ from aclight.errors import InputError
 from aclight.live import follow
 from aclight.parse import read_capture, read_text
 
-HALL = ROOT / "captures" / "holtburg-meeting-hall.log"
+HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
 RECORDS = ROOT / "captures" / "fixtures" / "printf-records.log"  # 5 frames, no quit:
 CUT_OFF = ROOT / "captures" / "fixtures" / "cut-off.log"
 ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
