@@ -28,6 +28,13 @@ def hall_capture() -> Path:
 def resolve_capture(name: str) -> str:
     """``name`` itself when it is a file (or ``-``); the bundled capture it names when no
     such file exists (``hall``); else ``name`` unchanged, for the reader to report."""
+    import os
+
     if name == "-" or Path(name).exists() or name not in CAPTURES:
         return name
-    return str(data_path(CAPTURES[name]))
+    path = data_path(CAPTURES[name])
+    try:  # as short as it can be said from here: it titles the tables
+        relative = os.path.relpath(path)
+    except ValueError:  # another drive on Windows
+        return str(path)
+    return relative if not relative.startswith("..") else str(path)
