@@ -164,3 +164,29 @@ def test_registry_names_match_the_registries():
     from aclight.names import ENGINE_NAMES, METHOD_NAMES
 
     assert ENGINE_NAMES == tuple(ENGINES) and METHOD_NAMES == tuple(METHODS)
+
+
+@pytest.mark.parametrize("name", ["world_lights", "hardware_lights", "bake_vertices", "envcell_lighting"])
+def test_scripts_out_writes_what_cdb_reads(tmp_path, name):
+    target = tmp_path / f"{name}.cdb"
+    result = run("scripts", name, "--out", str(target))
+    assert result.exit_code == EXIT_OK and f"$$><{target.resolve()}" in result.stderr
+    data = target.read_bytes()
+    data.decode("ascii")  # nothing cdb would read through a code page
+    assert b"\r\n" in data and b"\n" not in data.replace(b"\r\n", b"")  # CRLF only
+    printed = run("scripts", name).stdout
+    assert data.decode("ascii").replace("\r\n", "\n") == printed
+
+
+def test_scripts_out_to_a_folder_is_one_line(tmp_path):
+    result = run("scripts", "world_lights", "--out", str(tmp_path))
+    assert result.exit_code == EXIT_INPUT and "is a directory" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_hall_names_the_bundled_capture_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    doc = json.loads(run("parse", "hall", "--json").stdout)
+    assert doc["source"].endswith("holtburg-meeting-hall.log") and len(doc["frames"]) == 12
+    (tmp_path / "hall").write_text("0:000> g\n")  # a file of that name wins
+    assert run("parse", "hall").exit_code == EXIT_INPUT
