@@ -880,10 +880,11 @@ def watch(
     ] = False,
 ) -> None:
     """Follow a live log: the light table stays on screen, other hits update a status line."""
+    from .bundled import resolve_capture
     from .live import follow
 
     try:
-        result = follow(log, out, interval=interval, wait=wait, timeout=timeout,
+        result = follow(resolve_capture(log), out, interval=interval, wait=wait, timeout=timeout,
                         on_frame=(lambda frame: _json_dump(frame.model_dump_json())) if as_json else None,
                         show=not as_json)
     except InputError as exc:
