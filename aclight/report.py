@@ -262,16 +262,21 @@ def steps(delta: float) -> Text:
     return Text(f"{delta / STEP:+.1f}")
 
 
+def range_cell(r) -> Text:
+    """A wall's range over a light-set family (D-2): darkest…brightest, each a swatch and Y."""
+    out = swatch(r.min_rgb, with_numbers=False)
+    out.append_text(fixed(r.min, 3))
+    out.append("…", style="dim")
+    out.append_text(swatch(r.max_rgb, with_numbers=False))
+    out.append_text(fixed(r.max, 3))
+    return out
+
+
 def brightness_cell(b) -> Text:
     """A wall's mean colour as a swatch and its luminance; over a light-set family (D-2),
     the two ends of its range."""
     if b.range is not None:
-        out = swatch(b.range.min_rgb, with_numbers=False)
-        out.append_text(fixed(b.range.min, 3))
-        out.append("…", style="dim")
-        out.append_text(swatch(b.range.max_rgb, with_numbers=False))
-        out.append_text(fixed(b.range.max, 3))
-        return out
+        return range_cell(b.range)
     out = swatch(b.mean_rgb, with_numbers=False)
     out.append(" ")
     out.append_text(fixed(b.luminance, 3))
@@ -352,12 +357,7 @@ def _shade(rgb, value: float, decimals: int = 3) -> Text:
 def _wall_b_cell(comparison, b) -> Text:
     """b's side of a diff row: the wall's value, or over a family its darkest…brightest."""
     if b.range is not None:
-        out = swatch(b.range.min_rgb, with_numbers=False)
-        out.append_text(fixed(b.range.min, 3))
-        out.append("…", style="dim")
-        out.append_text(swatch(b.range.max_rgb, with_numbers=False))
-        out.append_text(fixed(b.range.max, 3))
-        return out
+        return range_cell(b.range)
     return _shade(comparison.rgb or b.mean_rgb, comparison.luminance)
 
 
