@@ -73,11 +73,13 @@ def _console(stderr: bool = False) -> Console:
     says otherwise (rich would wrap tables at 80), without trailing spaces."""
     import os
 
+    # markup and emoji off: captured text ("[/x]" in a trigger, ":100:" in "file:100:")
+    # is shown as it is, never read as styling; the project styles with Text objects
     probe = Console(stderr=stderr)
     if probe.is_terminal:
-        return Console(stderr=stderr, highlight=False)
+        return Console(stderr=stderr, highlight=False, markup=False, emoji=False)
     width = None if os.environ.get("COLUMNS") else 120
-    return Console(file=_TrimmedLines(stderr), highlight=False, width=width)
+    return Console(file=_TrimmedLines(stderr), highlight=False, markup=False, emoji=False, width=width)
 
 
 out = _console()
@@ -910,8 +912,10 @@ def capture(
     ] = None,
     interval: Annotated[float, typer.Option(callback=_positive("--interval"), help="Seconds between polls.")] = 0.2,
 ) -> None:
-    """Attach cdb to the running client, run the capture scripts, let the client run and
-    follow the log; on Ctrl-C, --frames or --seconds, detach so the client keeps running."""
+    """Attach cdb to the client, run the scripts, follow the log; detach on Ctrl-C, --frames or --seconds.
+
+    The client keeps running throughout: cdb resumes it after the scripts (g), and at the
+    end breaks in, clears the breakpoints and detaches (qd)."""
     from rich.text import Text
 
     from . import capture as session
@@ -1195,11 +1199,44 @@ def cli_command():
     return command
 
 
+EXIT_INTERNAL = 4
+"""An error in aclight itself (a bug), never a finding: a gate tells it apart from 1."""
+
+
 def main() -> None:
+    """``aclight``: usage errors as one line (exit 2), an unexpected error as one line
+    saying "internal error" (exit 4; ``--debug`` or ACLIGHT_DEBUG=1 shows the traceback)."""
+    import os
+
+    from typer import exceptions as typer_errors
+    from typer._click import exceptions as click_errors
+
+    debug = "--debug" in sys.argv[1:] or os.environ.get("ACLIGHT_DEBUG") == "1"
+    args = [a for a in sys.argv[1:] if a != "--debug"]
+    command = cli_command()
     try:
-        cli_command()(prog_name="aclight")
-    except KeyboardInterrupt:
-        sys.exit(130)
+        code = command.main(args=args, prog_name="aclight", standalone_mode=False)
+    except click_errors.NoArgsIsHelpError:
+        code = EXIT_USAGE  # typer has shown the help already
+    except click_errors.UsageError as exc:
+        where = f"aclight {exc.ctx.info_name}" if exc.ctx is not None and exc.ctx.parent is not None else "aclight"
+        err.print(f"aclight: error: {' '.join(exc.format_message().split())} (see {where} -h)",
+                  markup=False, soft_wrap=True)
+        code = EXIT_USAGE
+    except click_errors.ClickException as exc:
+        err.print(f"aclight: error: {' '.join(exc.format_message().split())}", markup=False, soft_wrap=True)
+        code = exc.exit_code
+    except (KeyboardInterrupt, typer_errors.Abort):
+        code = 130
+    except Exception as exc:  # a bug: say so in one line, keep the traceback for --debug
+        if debug:
+            raise
+        text = " ".join(str(exc).split())
+        text = text if len(text) <= 200 else text[:197] + "..."
+        err.print(f"aclight: internal error: {type(exc).__name__}: {text} (a bug in aclight; run again with"
+                  " --debug for the traceback)", markup=False, soft_wrap=True)
+        code = EXIT_INTERNAL
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 from conftest import FIXTURES, ROOT, world_records
@@ -190,3 +191,53 @@ def test_hall_names_the_bundled_capture_from_any_folder(tmp_path, monkeypatch):
     assert doc["source"].endswith("holtburg-meeting-hall.log") and len(doc["frames"]) == 12
     (tmp_path / "hall").write_text("0:000> g\n")  # a file of that name wins
     assert run("parse", "hall").exit_code == EXIT_INPUT
+
+
+def _main(monkeypatch, capsys, *args):
+    from aclight import cli
+
+    monkeypatch.setattr(sys, "argv", ["aclight", *args])
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main()
+    captured = capsys.readouterr()
+    return exit_info.value.code, captured.out, captured.err
+
+
+@pytest.mark.parametrize("args,words", [
+    (["diff", HALL, "--bogus"], "No such option: --bogus"),
+    (["diff"], "Missing argument"),
+    (["frobnicate"], "No such command 'frobnicate'"),
+    (["diff", HALL, "--tolerance", "x"], "--tolerance"),
+])
+def test_usage_errors_are_one_line(monkeypatch, capsys, args, words):
+    code, _, err = _main(monkeypatch, capsys, *args)
+    assert code == EXIT_USAGE
+    assert len(err.strip().splitlines()) == 1 and words in err and err.startswith("aclight: error:")
+
+
+def test_an_internal_error_is_one_line_and_exit_4(monkeypatch, capsys):
+    from aclight import report
+
+    def broken(*a, **k):
+        raise RuntimeError("a bug\\nacross lines")
+
+    monkeypatch.setattr(report, "diff_table", broken)
+    code, _, err = _main(monkeypatch, capsys, "diff", HALL)
+    assert code == 4 and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert err.startswith("aclight: internal error: RuntimeError: a bug") and "--debug" in err
+    with pytest.raises(RuntimeError):
+        _main(monkeypatch, capsys, "diff", HALL, "--debug")
+
+
+def test_captured_text_is_never_read_as_markup_or_emoji(tmp_path):
+    import shutil
+
+    odd = tmp_path / "hall [bold] [red]:100: .log"  # a slash cannot be in a file name
+    shutil.copy(HALL, odd)
+    for args in (["parse", str(odd), "--frame", "5"], ["eval", str(odd)], ["diff", str(odd)]):
+        result = run(*args)
+        assert result.exit_code in (0, 1), (args, result.output)
+        assert "[bold] [red]:100:" in " ".join(result.stdout.split()), args  # the title names the file
+    missing = run("parse", str(tmp_path / "[/b]" / ":100:.log"))  # a closing tag rich would refuse
+    assert missing.exit_code == EXIT_INPUT and "[/b]/:100:.log: no such file" in missing.stderr
