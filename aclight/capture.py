@@ -139,7 +139,12 @@ def run(
     condition, then detach. ``on_line`` gets each line cdb prints, as it prints it."""
     exe = check_cdb(cdb)
     result = CaptureRun()
-    Path(log).unlink(missing_ok=True)
+    if Path(log).is_dir():
+        raise CaptureSetupError(f"--out {log}: is a directory; give the log file to write")
+    try:
+        Path(log).unlink(missing_ok=True)
+    except OSError as exc:
+        raise CaptureSetupError(f"--out {log}: cannot be replaced ({exc.strerror or exc})") from None
     flags = subprocess.CREATE_NEW_PROCESS_GROUP if sys.platform == "win32" else 0  # type: ignore[attr-defined]
     try:
         process = subprocess.Popen(

@@ -173,3 +173,9 @@ def test_capture_with_an_unknown_script_names_the_valid_ones(tmp_path):
     result = runner.invoke(app, ["capture", "--pid", "1", "--script", "world_light"])
     assert result.exit_code == 2
     assert "did you mean 'world_lights'" in result.stderr
+
+
+def test_capture_out_a_directory_is_a_usage_error(tmp_path, monkeypatch):
+    cdb = stand_in(tmp_path, monkeypatch, "replay")
+    result = capture(cdb, tmp_path)
+    assert result.exit_code == 2 and "is a directory" in result.stderr
