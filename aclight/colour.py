@@ -1,13 +1,13 @@
-"""Perceptual colour differences of two on-screen colours (§8): CIEDE2000 and the CIELAB
-hue angle, with the values read as sRGB (D65). From ColorAide, a maintained colour-science
-library, imported on first use so a command that judges no colour does not pay for it."""
+"""Perceptual colour differences of two on-screen colours (§8): CIEDE2000 and the CIELAB hue
+angle, with the values read as sRGB (D65). From basic-colormath, a small maintained library
+of exactly these conversions (sRGB -> CIELAB, CIEDE2000), imported on first use so a command
+that judges no colour does not pay for it."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 CHROMA_FLOOR = 2.0
 """Below a CIELAB chroma of 2 a colour is a grey to the eye and its hue angle is noise:
@@ -28,23 +28,18 @@ class ColourDifference:
     chroma_b: float
 
 
-@lru_cache(maxsize=1)
-def _color_class():
-    # only the spaces this needs: the full default set costs ~0.1 s more to import
-    from coloraide.color import Color
-    from coloraide.distance.delta_e_2000 import DE2000
-    from coloraide.spaces.lab_d65 import LabD65
-    from coloraide.spaces.lch_d65 import LChD65
-    from coloraide.spaces.srgb import sRGB
-    from coloraide.spaces.srgb_linear import sRGBLinear
-    from coloraide.spaces.xyz_d65 import XYZD65
+def lab(rgb: Sequence[float]) -> tuple[float, float, float]:
+    """CIELAB (D65) of an sRGB colour given in [0, 1]."""
+    from basic_colormath import rgb_to_lab
 
-    class Colour(Color):
-        pass
+    return tuple(float(x) for x in rgb_to_lab(tuple(255.0 * c for c in rgb[:3])))  # type: ignore[return-value]
 
-    Colour.deregister("*")
-    Colour.register([XYZD65(), sRGBLinear(), sRGB(), LabD65(), LChD65(), DE2000()])
-    return Colour
+
+def _hue_chroma(l_a_b: tuple[float, float, float]) -> tuple[float, float]:
+    _, a, b = l_a_b
+    chroma = math.hypot(a, b)
+    hue = math.degrees(math.atan2(b, a)) % 360.0 if chroma >= CHROMA_FLOOR else math.nan
+    return hue, chroma
 
 
 def colour_difference(a: Sequence[float], b: Sequence[float]) -> ColourDifference:
@@ -53,13 +48,12 @@ def colour_difference(a: Sequence[float], b: Sequence[float]) -> ColourDifferenc
     if any(not math.isfinite(x) for x in (*a[:3], *b[:3])):
         nan = math.nan
         return ColourDifference(nan, nan, nan, nan, nan, nan)
-    colour = _color_class()
-    ca, cb = colour("srgb", list(a[:3])), colour("srgb", list(b[:3]))
-    de = float(ca.delta_e(cb, method="2000", space="lab-d65"))
-    la, lb = ca.convert("lch-d65"), cb.convert("lch-d65")
-    chroma_a, chroma_b = float(la["chroma"]), float(lb["chroma"])
-    hue_a = float(la["hue"]) if chroma_a >= CHROMA_FLOOR else math.nan
-    hue_b = float(lb["hue"]) if chroma_b >= CHROMA_FLOOR else math.nan
+    from basic_colormath import get_delta_e_lab
+
+    lab_a, lab_b = lab(a), lab(b)
+    de = float(get_delta_e_lab(lab_a, lab_b))
+    hue_a, chroma_a = _hue_chroma(lab_a)
+    hue_b, chroma_b = _hue_chroma(lab_b)
     shift = (hue_b - hue_a + 180.0) % 360.0 - 180.0 if math.isfinite(hue_a) and math.isfinite(hue_b) else math.nan
     if shift == -180.0:
         shift = 180.0

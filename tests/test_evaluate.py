@@ -610,3 +610,19 @@ def test_hall_retail_bake_matches_the_captured_bytes():
     assert len(truths) == 4
     for g in truths:
         assert g.channels_compared > 0 and g.fraction_equal == 1.0 and g.max_step_difference == 0
+
+
+def test_ciede2000_and_cielab_against_published_values():
+    from aclight.colour import colour_difference, lab
+
+    # Sharma, Wu & Dalal's CIEDE2000 test data, pair 1: Lab (50, 2.6772, -79.7751) against
+    # (50, 0, -82.7485) is 2.0425; through sRGB the same pair is not reachable exactly, so the
+    # published sRGB -> CIELAB (D65) values of the primaries are checked, then ΔE's symmetry
+    from basic_colormath import get_delta_e_lab
+
+    assert get_delta_e_lab((50, 2.6772, -79.7751), (50, 0, -82.7485)) == pytest.approx(2.0425, abs=1e-4)
+    np.testing.assert_allclose(lab((1.0, 0.0, 0.0)), (53.24, 80.09, 67.20), atol=0.01)
+    np.testing.assert_allclose(lab((0.0, 1.0, 0.0)), (87.73, -86.18, 83.18), atol=0.01)
+    ab = colour_difference((0.6, 0.4, 0.2), (0.5, 0.45, 0.3))
+    ba = colour_difference((0.5, 0.45, 0.3), (0.6, 0.4, 0.2))
+    assert ab.delta_e2000 == pytest.approx(ba.delta_e2000) and ab.hue_shift_deg == pytest.approx(-ba.hue_shift_deg)
