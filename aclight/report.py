@@ -623,14 +623,15 @@ def _changes_text(change) -> Text:
 
 def capture_diff_view(result) -> Group:
     """Two captures' lights: one row per light added, removed or changed, then a summary."""
-    table = Table(
+    table = compact_table(
         title=f"{result.a_source} (frame {result.a_frame}) → {result.b_source} (frame {result.b_frame})",
         title_justify="left",
     )
     for name, justify in (("change", "left"), ("list", "left"), ("slot a", "right"),
                           ("slot b", "right"), ("light", "left"), ("position", "right"),
                           ("what differs", "left")):
-        table.add_column(name, justify=justify)  # type: ignore[arg-type]
+        # figures whole on one line; the prose column takes what is left
+        table.add_column(name, justify=justify, no_wrap=name != "what differs")  # type: ignore[arg-type]
     for change in [*result.removed, *result.added, *result.changed]:
         position = change.position_b if change.position_b is not None else change.position_a
         light = swatch(change.color, with_numbers=False)
