@@ -21,9 +21,13 @@ import numpy as np
 from .. import layouts
 from ..schemas import Diagnostic
 from .image import WORDS, MemoryImage
-from .values import parse_float, parse_int
+from .text import excerpt
+from .values import FLT_MAX, INT_RANGES, fits, parse_float, parse_int
 
-FIELD = re.compile(r"( *)\+0x([0-9a-fA-F]+) ([^\s:]+) *:(?: (.*?))?\s*\Z")
+# The value is everything after ": " up to its last non-space: `.*\S` takes it in one pass
+# (a lazy `.*?\s*\Z` retried the whole run of spaces after each character: n² on a line of
+# spaces or tabs followed by anything else).
+FIELD = re.compile(r"( *)\+0x([0-9a-fA-F]+) ([^\s:]+) *:(?: (.*\S|))?\s*\Z")
 _BLOCK_FIELD = re.compile(r"^( *\+0x[0-9a-fA-F]+ [^\s:]+) *: ?([^\n]*)", re.M)
 _UNREADABLE = re.compile(r"\?\?+\Z")
 
@@ -51,6 +55,7 @@ class _Plan:
 
     float_rows: Callable  # picks the value text of each float row
     int_rows: list[int]
+    int_ranges: list[tuple[int, int]]  # what each int row's kind can hold
     rows: np.ndarray  # every value row: the floats, then the ints
     words: np.ndarray  # relative word (from the struct's base) of each, same order
     last_word: int
@@ -110,12 +115,20 @@ class DtDump:
         ints = [parse_int(values[r]) for r in plan.int_rows]
         if None in ints:
             return False
+        if not all(lo <= v <= hi for v, (lo, hi) in zip(ints, plan.int_ranges)):
+            return False  # the careful path names each value out of its kind's range
+        floats = plan.float_rows(values)
+        joined = "".join(floats)
+        if not joined.isascii() or "_" in joined:
+            return False  # numpy, like float(), reads "1_0" and other scripts' digits
         try:
-            numbers = np.array(plan.float_rows(values) + tuple(ints), dtype=np.float64)
+            numbers = np.array(floats + tuple(ints), dtype=np.float64)
         except ValueError:
             return False
         if not math.isfinite(numbers.sum()):
             return False  # the careful path names each non-finite value on its line
+        if np.abs(numbers).max() > FLT_MAX:
+            return False  # and each float beyond float32's range
         image.put_printed_many(rel + plan.words, numbers, first_line + plan.rows)
         return True
 
@@ -128,7 +141,7 @@ class DtDump:
         m = FIELD.match(text.rstrip("\r"))
         if not m:
             if "+0x" in text:
-                msg = f"malformed dt line {text.strip()!r}"
+                msg = f"malformed dt line {excerpt(text.strip(), 80)}"
                 report(_diag(line, "error", "malformed", msg))
             return
         indent, name, value = len(m.group(1)), m.group(3), m.group(4)
@@ -140,7 +153,7 @@ class DtDump:
             self.struct = _FIRST_MEMBER.get(name)
             if self.struct is None and not self.reported:
                 self.reported = True
-                msg = f"dt dump of an unknown struct (first member {name!r}): ignored"
+                msg = f"dt dump of an unknown struct (first member {excerpt(name)}): ignored"
                 report(_diag(line, "warning", "unknown-struct", msg))
         if self.struct is None:
             return
@@ -178,6 +191,9 @@ class DtDump:
         if number is None:
             image.put_garbage(index, value, line)
             return
+        if not fits(kind, value, number):
+            image.put_out_of_range(index, value, line, kind)
+            return
         image.put_printed(index, float(number), line, text=value)
 
 
@@ -186,7 +202,7 @@ def _make_plan(struct: str, keys: tuple[str, ...]) -> _Plan | None:
     leaves = layouts.leaves(struct)
     known = layouts.member_paths(struct)
     stack: list[tuple[int, str]] = []
-    float_rows, float_words, int_rows, int_words = [], [], [], []
+    float_rows, float_words, int_rows, int_words, int_ranges = [], [], [], [], []
     for row, key in enumerate(keys):
         m = FIELD.match(key + " :")
         if not m:
@@ -212,12 +228,14 @@ def _make_plan(struct: str, keys: tuple[str, ...]) -> _Plan | None:
         else:
             int_rows.append(row)
             int_words.append(offset // 4)
+            int_ranges.append(INT_RANGES[kind])
     if not float_rows:
         return None  # nothing worth the fast path
     pick = itemgetter(*float_rows)
     return _Plan(
         float_rows=(lambda v: pick(v)) if len(float_rows) > 1 else (lambda v: (pick(v),)),
         int_rows=int_rows,
+        int_ranges=int_ranges,
         rows=np.array(float_rows + int_rows, dtype=np.int64),
         words=np.array(float_words + int_words, dtype=np.int64),
         last_word=max(float_words + int_words),

@@ -16,12 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import layouts
-from .values import int_from_float_text
+from .text import cut, excerpt
+from .values import RANGE_NOTES, int_from_float_text
 from ..schemas import LIGHT_TYPES, D3DLight, Diagnostic, Light, LightRef, build
 
-NONE, EXACT, PRINTED, UNREADABLE, GARBAGE, FLOAT_TEXT = 0, 1, 2, 3, 4, 5
+NONE, EXACT, PRINTED, UNREADABLE, GARBAGE, FLOAT_TEXT, OUT_OF_RANGE = 0, 1, 2, 3, 4, 5, 6
 """What is known of one dword: nothing, its bits, a number `dt` printed for its field, that
-it could not be read, text that is no number, a float `df` printed whatever the field."""
+it could not be read, text that is no number, a float `df` printed whatever the field, a
+number no dword of its kind can hold (1e308 as a float32, 0n99999999999 as an i32)."""
 
 WORDS = layouts.WORLD_LIGHTS_SIZE // 4
 _STATIC0 = (layouts.STATIC_BASE - layouts.WORLD_LIGHTS_ADDRESS) // 4
@@ -88,7 +90,7 @@ class MemoryImage:
 
     __slots__ = (
         "state", "bits", "printed", "line", "garbage", "printed_text", "nonfinite",
-        "touched", "has_printed", "_pending", "_runs",
+        "out_of_range", "touched", "has_printed", "_pending", "_runs",
     )
 
     def __init__(self) -> None:
@@ -99,6 +101,7 @@ class MemoryImage:
         self.garbage: dict[int, str] = {}
         self.printed_text: dict[int, str] = {}
         self.nonfinite: list[tuple[int, int, str]] = []
+        self.out_of_range: dict[int, str] = {}  # word -> the kind whose range it is outside
         self.touched = False
         self.has_printed = False  # any word known only as printed text (dt, df)
         # Raw records held back: (first word, big-endian bytes as printed, line) ...
@@ -182,6 +185,13 @@ class MemoryImage:
             self.line[index] = line
             self.garbage[index] = text
             self.touched = True
+
+    def put_out_of_range(self, index: int, text: str, line: int, kind: str) -> None:
+        """A number no `kind` can hold: reported, and the field read as missing."""
+        if 0 <= index < WORDS:
+            self.put_garbage(index, text, line)
+            self.state[index] = OUT_OF_RANGE
+            self.out_of_range[index] = kind
 
 
 @dataclass
@@ -269,7 +279,7 @@ class _Reader:
         self.img = img
         self.report = report
         self.values = values
-        self.found: list[tuple[str, str, int, str]] = []  # (code, field, line, text)
+        self.found: list[tuple[str, str, int, str]] = []  # (code, field, line, detail)
 
     def number(self, index: int, kind: str, what: str) -> float | int | None:
         img = self.img
@@ -279,7 +289,12 @@ class _Reader:
             self.found.append(("unreadable", what, line, ""))
             return None
         if s == GARBAGE:
-            self.found.append(("not-a-number", what, line, img.garbage[index]))
+            text = img.garbage[index]
+            self.found.append(("not-a-number", what, line, excerpt(text) if text else ""))
+            return None
+        if s == OUT_OF_RANGE:
+            detail = f"{excerpt(img.garbage[index])} ({RANGE_NOTES[img.out_of_range[index]]})"
+            self.found.append(("out-of-range", what, line, detail))
             return None
         if s == NONE:
             return None
@@ -296,7 +311,8 @@ class _Reader:
         # df printed this integer field as a float: recover the dword where 6 digits allow.
         bits, unique = int_from_float_text(value)
         if not unique:
-            self.found.append(("lossy", what, line, img.printed_text.get(index, repr(value))))
+            shown = excerpt(img.printed_text.get(index, repr(value)))
+            self.found.append(("lossy", what, line, shown))
         if kind == "i32" and bits & 0x80000000:
             return bits - (1 << 32)
         return bits & 0xFF if kind == "bool" else bits
@@ -312,11 +328,12 @@ class _Reader:
             ("unreadable", "error", "memory unreadable (????????): missing, not zero"),
             ("not-a-number", "error", "not a number"),
             ("lossy", "warning", "only a lossy df float was dumped: the integer is uncertain"),
+            ("out-of-range", "error", "out of range: no value the client's field can hold"),
         ):
             items = [f for f in found if f[0] == code]
             if not items:
                 continue
-            fields = ", ".join(f[1] + (f" {f[3]!r}" if f[3] else "") for f in items)
+            fields = ", ".join(f[1] + (f" {f[3]}" if f[3] else "") for f in items)
             line = min(f[2] for f in items) or None
             self.report(_diag(line, severity, code, f"{label}{fields}: {verb}", ref))
 
@@ -570,7 +587,8 @@ def _report_nonfinite(img: MemoryImage, slots: dict[str, np.ndarray], report) ->
             ref = LightRef.model_construct(list=list_name, index=slot)
             label = f"{list_name} light {slot} " + ".".join(_RL[offset][0])
         kind = "NaN" if text and _looks_nan(text) else _spell(value)
-        report(_diag(line or None, "error", "non-finite", f"{label} is {kind} ({text})", ref))
+        message = f"{label} is {kind} ({cut(text, 40)})"
+        report(_diag(line or None, "error", "non-finite", message, ref))
 
 
 def _looks_nan(text: str) -> bool:

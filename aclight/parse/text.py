@@ -85,3 +85,18 @@ def iter_text(stream: BinaryIO, chunk_bytes: int = CHUNK_BYTES) -> Iterator[tupl
             if decoder.partial.rstrip("\r"):
                 yield "", decoder
             return
+
+
+def excerpt(text: str, limit: int = 40) -> str:
+    """``repr(text)``, cut to ``limit`` characters of it when longer, saying how long it was:
+    a message quotes what it complains of, never all of a 50 MB value."""
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text):,} characters)"
+
+
+def cut(text: str, limit: int = 80) -> str:
+    """``text`` unquoted, cut like :func:`excerpt`."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text):,} characters)"

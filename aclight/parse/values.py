@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import re
 import struct
+from decimal import Decimal, DecimalException
 from functools import lru_cache
 
 NAN = math.nan
@@ -19,10 +20,17 @@ INF = math.inf
 
 # Old MSVC: 1.#QNAN, -1.#IND, 1.#INF, -1.#INF, with precision digits or rounding garbage
 # after them (1.#QNAN0, -1.#IND00, 1.#J is 1.#INF rounded at precision 1).
-_MSVC_SPECIAL = re.compile(r"([+-]?)1\.#([A-Za-z]+)(\d*)\Z")
+_MSVC_SPECIAL = re.compile(r"([+-]?)1\.#([A-Za-z]+)([0-9]*)\Z")
 # New UCRT and C99 spellings: nan, -nan(ind), nan(snan), inf, -inf, infinity.
-_C99_SPECIAL = re.compile(r"([+-]?)(nan|inf|infinity)(\([a-z0-9_]*\))?\Z", re.IGNORECASE)
-_FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\Z")
+_C99_SPECIAL = re.compile(
+    r"([+-]?)(nan|inf|infinity)(\([a-z0-9_]*\))?\Z", re.IGNORECASE | re.ASCII  # not "ınf"
+)
+# ASCII digits only (Python's \d and float() take any script's digits: cdb prints none), and
+# possessive so a long run of digits that is not a number fails in one pass, not n passes.
+_FLOAT = re.compile(r"[+-]?+(?:[0-9]++(?:\.[0-9]*+)?+|\.[0-9]++)(?:[eE][+-]?+[0-9]++)?+\Z")
+
+FLT_MAX = 3.4028234663852886e38
+"""The largest finite float32, (2 - 2^-23) * 2^127: the client's floats are float32."""
 
 
 def parse_float(text: str) -> float | None:
@@ -47,15 +55,68 @@ def is_special_spelling(text: str) -> bool:
     return bool(_MSVC_SPECIAL.match(text) or _C99_SPECIAL.match(text))
 
 
+def fits_f32(text: str, value: float) -> bool:
+    """Whether `text`, read as `value`, can be a float32 printed to as many digits as it has.
+
+    A NaN or infinity spelling fits (it is reported as non-finite, not out of range). A
+    number beyond FLT_MAX fits only when it is FLT_MAX rounded up at its own precision:
+    cdb's %g prints FLT_MAX as 3.40282e+038 (rounded down), %.8g as 3.4028235e+38 (up),
+    and a number %g shortened (3.403e+038 is 3.40300e+038) is given the benefit of the doubt.
+    """
+    if abs(value) <= FLT_MAX or math.isnan(value) or is_special_spelling(text):
+        return True
+    mantissa = text.lower().lstrip("+-").split("e", 1)[0].replace(".", "")
+    digits = min(max(1, len(mantissa.strip("0"))), 40)  # FLT_MAX has 39 digits exactly
+    try:
+        return Decimal(text).copy_abs() <= Decimal(f"{FLT_MAX:.{digits - 1}e}")
+    except DecimalException:  # an exponent past even Decimal's: far beyond FLT_MAX
+        return False
+
+
+INT_RANGES = {
+    "i32": (-(1 << 31), (1 << 31) - 1),
+    "u32": (0, (1 << 32) - 1),
+    "bool": (0, 0xFF),
+    "ptr": (0, (1 << 64) - 1),
+}
+"""The values each integer kind of the client's structs can hold."""
+
+RANGE_NOTES = {
+    "f32": "float32: -3.40282e+38 to 3.40282e+38",
+    "i32": "i32: -2147483648 to 2147483647",
+    "u32": "u32: 0 to 4294967295",
+    "bool": "bool: 0 to 255",
+    "ptr": "pointer: 0 to 0xffffffffffffffff",
+}
+"""Each kind's range, as a message says it."""
+
+
+def fits(kind: str, text: str, number: float | int) -> bool:
+    """Whether `number`, read from `text`, is a value a field of `kind` can hold."""
+    if kind == "f32":
+        return fits_f32(text, number)
+    lo, hi = INT_RANGES[kind]
+    return lo <= number <= hi
+
+
 _INT = re.compile(
-    r"(?:(?P<neg>-)?0n(?P<dec>-?\d+)|0x(?P<hex>[0-9a-fA-F]+)|0y(?P<bin>[01]+)|(?P<plain>-?\d+))\Z"
+    r"(?:(?P<neg>-)?0n(?P<dec>-?[0-9]+)|0x(?P<hex>[0-9a-fA-F]+)|0y(?P<bin>[01]+)"
+    r"|(?P<plain>-?[0-9]+))\Z"
 )
+_INT_DIGITS_MAX = 4000
+"""Longer decimal strings are converted in halves: int() refuses more than 4300 digits."""
+_CACHED_CHARS = 64
+"""Values this short are cached; longer ones (never cdb's) would only fill the cache."""
 
 
-@lru_cache(maxsize=1 << 16)
 def parse_int(text: str) -> int | None:
     """An integer as `dt` prints it; an enum's or bool's leading number; true/false."""
-    head = text.split(None, 1)[0] if text else ""
+    return _parse_int_cached(text) if len(text) <= _CACHED_CHARS else _parse_int(text)
+
+
+def _parse_int(text: str) -> int | None:
+    words = text.split(None, 1)
+    head = words[0] if words else ""
     low = head.lower()
     if low in ("true", "false"):
         return int(low == "true")
@@ -63,13 +124,26 @@ def parse_int(text: str) -> int | None:
     if not m:
         return None
     if m.group("dec") is not None:
-        value = int(m.group("dec"))
+        value = _decimal(m.group("dec"))
         return -value if m.group("neg") else value
     if m.group("hex") is not None:
         return int(m.group("hex"), 16)
     if m.group("bin") is not None:
         return int(m.group("bin"), 2)
-    return int(m.group("plain"))
+    return _decimal(m.group("plain"))
+
+
+_parse_int_cached = lru_cache(maxsize=1 << 16)(_parse_int)
+
+
+def _decimal(digits: str) -> int:
+    """int(digits) for any length, in about n^1.6 steps (a 64 KiB line's digits: 10 ms)."""
+    if len(digits) <= _INT_DIGITS_MAX:
+        return int(digits)
+    if digits.startswith("-"):
+        return -_decimal(digits[1:])
+    low = len(digits) // 2
+    return _decimal(digits[:-low]) * 10**low + _decimal(digits[-low:])
 
 
 def f32_from_bits(bits: int) -> float:
