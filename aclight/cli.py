@@ -488,25 +488,15 @@ def eval_command(
     truths = evaluation.ground_truth() if "retail" in engines else ()
     places = evaluation.places()
     if as_json:
-        walls = [
-            {
-                "cell_id": b.cell_id, "wall": b.wall, "engine": b.engine, "rgb": list(b.mean_rgb),
-                "luminance": b.luminance, "max_channel": b.max_channel,
-                "saturated_fraction": b.saturated_share,
-                **_place_doc(places[b.wall]),
-                **({"range": _range_doc(b.range)} if b.range is not None else {}),
-            }
-            for name in engines
-            for b in evaluation.brightness(name)
-        ]
-        doc = {
-            "source": capture.source, "frame": evaluation.frame.index, "engines": engines,
-            "method": _method_doc(choice),
-            "walls": walls,
-            "ground_truth": [t.model_dump(mode="json") for t in truths],
-            "diagnostics": [d.model_dump(mode="json") for d in diagnostics],
-        }
-        _json_dump(_dumps(doc))
+        from .contracts import EvalDocument, MethodDoc, eval_wall
+
+        document = EvalDocument(
+            source=capture.source, frame=evaluation.frame.index, engines=engines,
+            method=MethodDoc(**_method_doc(choice)),
+            walls=[eval_wall(b, places[b.wall]) for name in engines for b in evaluation.brightness(name)],
+            ground_truth=list(truths), diagnostics=list(diagnostics),
+        )
+        _json_dump(document.model_dump_json(exclude_unset=True))
     else:
         out.print(report.eval_table(evaluation, engines, capture.source))
         if truths:
@@ -527,20 +517,6 @@ def _steps_tolerance(value: float) -> float:
             f"{value!r} looks like a luminance fraction: the tolerance is in 8-bit steps now"
             f" ({value!r} of luminance is --tolerance {value * 255:.3g})")
     return value
-
-
-def _place_doc(place) -> dict:
-    """Where a wall is, as the eval and diff contracts give it."""
-    return {"label": place.label, "centroid": list(place.centroid), "centroid_local": list(place.centroid_local),
-            "normal": list(place.normal), "area": place.area}
-
-
-def _range_doc(r) -> dict:
-    """A wall's range over a light-set family, as the eval and diff contracts give it."""
-    return {
-        "family": r.family, "min": r.min, "max": r.max, "min_member": r.min_member, "max_member": r.max_member,
-        "min_rgb": list(r.min_rgb), "max_rgb": list(r.max_rgb), "members": len(r.members),
-    }
 
 
 def _dumps(doc) -> str:
@@ -627,50 +603,23 @@ def diff(
     undetermined = [c for c in comparisons if c.verdict == "undetermined"]
     leak = [d.message for d in evaluation.diagnostics if d.code == "d2-leaked-set"]
     if as_json:
-        def wall_doc(c) -> dict:
-            place = places[c.wall]
-            doc = {
-                "cell_id": by_a[c.wall].cell_id, "wall": c.wall,
-                "a_rgb": list(c.reference_rgb), "b_rgb": list(c.rgb),
-                "a_luminance": c.reference_luminance, "b_luminance": c.luminance,
-                "delta_luminance": c.delta_luminance,
-                "delta_max_channel": c.delta_max_channel,
-                "hue_shift_deg": c.hue_shift_deg, "verdict": c.verdict,
-                "why": [x.text for x in causes.get(c.wall, ())],
-                "verdicts": list(c.verdicts),
-                "delta_rgb_steps": list(c.delta_rgb_steps), "colour_offset_steps": c.colour_offset_steps,
-                "delta_e2000": c.delta_e2000, "a_hue_deg": c.hue_a_deg, "b_hue_deg": c.hue_b_deg,
-                "a_chroma": c.chroma_a, "b_chroma": c.chroma_b,
-                "causes": [x.model_dump(mode="json") for x in causes.get(c.wall, ())],
-                **_place_doc(place),
-            }
-            if by_b[c.wall].range is not None:
-                doc["range"] = _range_doc(by_b[c.wall].range)
-                doc["b_member"] = c.member
-            if by_a[c.wall].range is not None:
-                doc["a_range"] = _range_doc(by_a[c.wall].range)
-                doc["a_member"] = c.reference_member
-            if c.delta_luminance_range is not None:
-                doc["delta_luminance_range"] = list(c.delta_luminance_range)
-                doc["undetermined_by"] = c.undetermined_by
-            return doc
+        from .contracts import ByCause, DiffDocument, DiffSummary, MethodDoc, SourcedDiagnostic, diff_wall
 
-        doc = {
-            "source": capture.source, "frame": evaluation.frame.index, "a": a, "b": b,
-            "tolerance": tolerance * STEP, "tolerance_steps": tolerance, "method": _method_doc(choice),
-            "walls": [wall_doc(c) for c in comparisons],
-            "summary": {
-                "walls": len(comparisons), "differ": len(differ), "undetermined": len(undetermined),
-                "by_cause": [
-                    {"cause": code, "walls": walls, "what": CAUSES[code][0], "fix": CAUSES[code][1]}
-                    for code, walls in groups
-                ],
-            },
-            "leaked_set": "; ".join(leak) or None,
-            "diagnostics": [d.model_dump(mode="json") for d in diagnostics]
-            + [{**d.model_dump(mode="json"), "source": src} for src, d in imported_notes],
-        }
-        _json_dump(_dumps(doc))
+        document = DiffDocument(
+            source=capture.source, frame=evaluation.frame.index, a=a, b=b,
+            tolerance=tolerance * STEP, tolerance_steps=tolerance, method=MethodDoc(**_method_doc(choice)),
+            walls=[diff_wall(c, by_a[c.wall], by_b[c.wall], places[c.wall], causes.get(c.wall, ()))
+                   for c in comparisons],
+            summary=DiffSummary(
+                walls=len(comparisons), differ=len(differ), undetermined=len(undetermined),
+                by_cause=[ByCause(cause=code, walls=walls, what=CAUSES[code][0], fix=CAUSES[code][1])
+                          for code, walls in groups],
+            ),
+            leaked_set="; ".join(leak) or None,
+            diagnostics=[SourcedDiagnostic(**d.model_dump()) for d in diagnostics]
+            + [SourcedDiagnostic(**d.model_dump(), source=src) for src, d in imported_notes],
+        )
+        _json_dump(document.model_dump_json(exclude_unset=True))
     else:
         rows = [(c, by_a[c.wall], by_b[c.wall]) for c in comparisons]
         out.print(Text(f"{b} against {a} — {capture.source} (tolerance {tolerance:g} step of Y and of"
