@@ -664,41 +664,53 @@ def capture_diff_view(result) -> Group:
     return Group(*parts)
 
 
-def _steps_cell(stats) -> Text:
+def _small(x: float) -> str:
+    """An error in steps, short: below a thousandth of a step only its bound is worth a
+    column (--json has every digit)."""
+    if x == 0:
+        return "0"
+    return "<.001" if abs(x) < 1e-3 else f"{x:.2g}"
+
+
+def _steps_cell(stats, label: str = "") -> Text:
     if stats.nonfinite:
-        return Text(f"{stats.nonfinite} non-finite", style="magenta")
+        return Text(f"{label}{stats.nonfinite} non-finite", style="magenta")
     style = "green" if stats.max == 0 else ("yellow" if stats.max <= 0.5 else "red")
-    return Text(f"{stats.max:.3g} / {stats.mean:.2g} / {stats.p95:.2g}", style=style)
+    return Text(f"{label}{_small(stats.max)}/{_small(stats.mean)}/{_small(stats.p95)}", style=style)
 
 
 def method_table(rows, ceiling: float | None = None) -> Table:
     """`aclight bench`: a row a (scene, method): time, speed-up over exact, dense-equivalent
-    rate (and its ratio to numpy's elementwise ceiling), errors per vertex and per wall."""
+    rate (and its ratio to numpy's elementwise ceiling), errors per vertex and per wall.
+    Two lines a row (the range under the median, the wall error under the vertex error) so
+    that every figure stays whole at 80 columns."""
     title = "evaluation methods: speed against accuracy (one thread)"
     if ceiling:
         title += f"; numpy's elementwise ceiling here: {ceiling:.3g} pairs/s"
-    table = Table(title=title, title_justify="left", header_style="bold")
-    for name, justify in (("scene", "left"), ("method", "left"), ("V × L", "right"),
-                          ("median s", "right"), ("min–max", "right"), ("× exact", "right"),
-                          ("pairs/s", "right"), ("÷ ceiling", "right"),
-                          ("vertex err max/mean/p95", "right"), ("wall err max/mean/p95", "right")):
-        table.add_column(name, justify=justify)  # type: ignore[arg-type]
+    table = compact_table(title=title, title_justify="left")
+    for name, justify in (("scene", "left"), ("method", "left"), ("V×L", "right"),
+                          ("median s\nmin–max\n×exact", "right"), ("pairs/s\n÷ceiling", "right"),
+                          ("err vertex\nerr wall", "right")):
+        table.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
     last = None
     for r in rows:
         method = Text(r.method, style="bold" if r.chosen_by_auto else "")
         if r.note:
-            method.append(f" ({r.note})", style="dim")
+            method.append(f"\n({r.note})", style="dim")
+        errors = _steps_cell(r.vertex_error, "v ")
+        errors.append("\n")
+        errors.append_text(_steps_cell(r.wall_error, "w "))
         table.add_row(
-            r.scene if r.scene != last else "", method, f"{r.vertices:,} × {r.lights}",
-            f"{r.median_s:.4f}", f"{r.min_s:.4f}–{r.max_s:.4f}", f"{r.speedup:.2f}×",
-            f"{r.pairs_per_s:.3g}", f"{r.pairs_per_s / ceiling:.2f}" if ceiling else "—",
-            _steps_cell(r.vertex_error), _steps_cell(r.wall_error),
+            r.scene if r.scene != last else "", method, f"{r.vertices}×{r.lights}",
+            f"{r.median_s:.4f}\n{r.min_s:.4f}–{r.max_s:.4f}\n{r.speedup:.2f}×",
+            f"{r.pairs_per_s:.3g}\n" + (f"{r.pairs_per_s / ceiling:.2f}" if ceiling else "—"),
+            errors,
         )
         last = r.scene
     table.caption = (
-        "errors: against exact, in 8-bit steps of the largest channel (green 0, yellow ≤ ½,"
-        " red more). pairs/s: V·L / time, dense-equivalent. Bold: the method auto chose."
-        f" Walls: coplanar triangles of one cell. {len(rows)} rows."
+        "errors: against exact, in 8-bit steps of the largest channel, max/mean/p95 per vertex (v)"
+        " and per wall (w) (green 0, yellow ≤ ½, red more). pairs/s: V·L / time, dense-equivalent."
+        f" Bold: the method auto chose. Walls: coplanar triangles of one cell. {len(rows)} rows."
     )
     table.caption_justify = "left"
     return table
