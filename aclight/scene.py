@@ -68,8 +68,13 @@ SUBDIVIDE_MAX = 64
 """Quads per box face edge at most: 64 gives 6·64²·2 = 49,152 triangles a box, far finer
 than per-vertex lighting can show; a typo like 1000 would build 12 million."""
 
-TOML_POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
-TOML_AT_END = re.compile(r"\s*\(at end of document\)\s*$")
+SCENE_NESTING_MAX = 32
+"""Tables and arrays nested deeper are refused: a scene needs 5 levels (cells, a cell, its
+boxes, a box, its min), and each level costs Python recursion in tomllib and in messages."""
+
+# (?<!\s): a search starts on the first space of a run only, not again on each later one
+TOML_POSITION = re.compile(r"(?<!\s)\s*\(at line ([0-9]+), column ([0-9]+)\)\s*$")
+TOML_AT_END = re.compile(r"(?<!\s)\s*\(at end of document\)\s*$")
 
 
 class SceneError(LocatedError, ValueError):
@@ -93,25 +98,43 @@ class _Problem(ValueError):
 
 def _show(value: Any, limit: int = 80) -> str:
     """A value as TOML would spell it, on one line, cut to about ``limit`` characters."""
-    if isinstance(value, bool):
-        text = "true" if value else "false"
-    elif isinstance(value, float) and math.isnan(value):
-        text = "nan"
-    elif isinstance(value, float) and math.isinf(value):
-        text = "inf" if value > 0 else "-inf"
-    elif isinstance(value, float):
-        text = repr(value)
-    elif isinstance(value, int):
-        text = str(value)
-    elif isinstance(value, str):
-        text = json.dumps(value)
-    elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(_show(v, limit) for v in value) + "]"
-    elif isinstance(value, dict):
-        text = "{ " + ", ".join(f"{k} = {_show(v, limit)}" for k, v in value.items()) + " }"
-    else:
-        text = repr(value)
+    text = _spell(value, limit)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _spell(value: Any, budget: int) -> str:
+    """``value`` spelt whole if that takes at most ``budget`` characters, else a prefix of
+    the whole spelling longer than ``budget``: a huge or deeply nested value is spelt only
+    as far as it is shown (each level spends at least one character of the budget)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        # str() refuses more than 4300 digits (and takes n² steps): hex shows what it is
+        return str(value) if value.bit_length() <= 256 else hex(value)
+    if isinstance(value, str):
+        return json.dumps(value if len(value) <= budget else value[: budget + 1])
+    if isinstance(value, (list, tuple, dict)):
+        is_table = isinstance(value, dict)
+        pairs = value.items() if is_table else ((None, v) for v in value)
+        out = "{ " if is_table else "["
+        for i, (key, item) in enumerate(pairs):
+            if i:
+                out += ", "
+            if key is not None:
+                out += str(key)[: max(0, budget - len(out)) + 1] + " = "
+            if len(out) > budget:
+                return out
+            out += _spell(item, budget - len(out))
+            if len(out) > budget:
+                return out
+        return out + (" }" if is_table else "]")
+    return repr(value)
 
 
 def _coords(values: tuple[float, ...]) -> str:
@@ -507,6 +530,8 @@ class _Layout:
 def _path(loc: tuple[str | int, ...]) -> str:
     out = ""
     for part in loc:
+        if isinstance(part, str) and len(part) > 40:
+            part = part[:40] + "..."  # a key is quoted, not all of a 50 MB one
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
     return out
 
@@ -594,22 +619,23 @@ def parse_scene(text: str, source: str = "<scene>") -> list[Cell]:
     Raises ``SceneError`` (one line: source, line, field, what would be valid) for TOML
     that does not parse or does not describe valid cells, and for a cell id given twice.
     """
+    deep = _bracket_nesting(text)
+    if deep is not None:
+        raise SceneError(source, deep, _TOO_DEEP)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        message = str(exc)
-        at = TOML_POSITION.search(message)
-        if at:
-            line: int | None = int(at.group(1))
-            message = f"{message[: at.start()]} (column {at.group(2)})"
-        elif TOML_AT_END.search(message):
-            line = max(1, len(text.splitlines()))
-            message = TOML_AT_END.sub(" (at the end of the file)", message)
-        else:
-            line = None
-        raise SceneError(source, line, f"not valid TOML: {message}") from None
+        raise _toml_error(exc, text, source) from None
+    except RecursionError:  # not expected past _bracket_nesting; never a traceback though
+        raise SceneError(source, None, _TOO_DEEP) from None
+    except ValueError:  # int() refusing an integer literal of more than 4300 digits
+        raise SceneError(source, _long_number_line(text), "not valid TOML: an integer of more"
+                         " than 4300 digits (a scene's integers fit in 32 bits)") from None
 
     layout = _Layout(text)
+    deep_path = _nested_too_deep(data)
+    if deep_path is not None:
+        raise SceneError(source, layout.line_for(deep_path), _TOO_DEEP)
     try:
         scene = SceneFile.model_validate(data)
     except ValidationError as exc:
@@ -632,6 +658,83 @@ def parse_scene(text: str, source: str = "<scene>") -> list[Cell]:
             )
         first[cell.cell_id] = index
     return [cell.to_cell(line) for cell, line in zip(scene.cells, lines)]
+
+
+_TOO_DEEP = (
+    f"nesting deeper than {SCENE_NESTING_MAX} levels of tables and arrays"
+    " (a scene needs 5: cells, a cell, its boxes, a box, its min)"
+)
+
+
+def _toml_error(exc: tomllib.TOMLDecodeError, text: str, source: str) -> SceneError:
+    message = str(exc)
+    at = TOML_POSITION.search(message)
+    if at:
+        line: int | None = int(at.group(1))
+        message = f"{message[: at.start()]} (column {at.group(2)})"
+    elif TOML_AT_END.search(message):
+        line = max(1, len(text.splitlines()))
+        message = TOML_AT_END.sub(" (at the end of the file)", message)
+    else:
+        line = None
+    return SceneError(source, line, f"not valid TOML: {message}")
+
+
+_NESTING_TOKEN = re.compile(r"""\"\"\"|'''|["'#\[\]{}\n]""")
+# How each string form ends; a multi-line one may end in 4 or 5 quotes, 1 or 2 its own.
+_STRING_END = {
+    '"': re.compile(r'(?:[^"\\\n]|\\.)*+"'),
+    "'": re.compile(r"[^'\n]*+'"),
+    '"""': re.compile(r'(?:[^"\\]|\\.|"(?!""))*+""""{0,2}', re.S),
+    "'''": re.compile(r"(?:[^']|'(?!''))*+''''{0,2}"),
+}
+
+
+def _bracket_nesting(text: str) -> int | None:
+    """The line where arrays and inline tables first nest deeper than SCENE_NESTING_MAX
+    (strings and comments skipped), or None. tomllib recurses once per level, so this is
+    looked at before it is given the text."""
+    depth, line, pos = 0, 1, 0
+    while m := _NESTING_TOKEN.search(text, pos):
+        token, pos = m.group(), m.end()
+        if token == "\n":
+            line += 1
+        elif token in "[{":
+            depth += 1
+            if depth > SCENE_NESTING_MAX:
+                return line
+        elif token in "]}":
+            depth = max(0, depth - 1)
+        elif token == "#":
+            end = text.find("\n", pos)
+            pos = len(text) if end < 0 else end
+        else:
+            closed = _STRING_END[token].match(text, pos)
+            end = closed.end() if closed else len(text)
+            line += text.count("\n", pos, end)
+            pos = end
+    return None
+
+
+def _nested_too_deep(data: Any) -> tuple[str | int, ...] | None:
+    """The path of a table or array nested deeper than SCENE_NESTING_MAX, or None (dotted
+    keys and table headers nest without brackets). Walked without recursion."""
+    stack: list[tuple[Any, tuple[str | int, ...]]] = [(data, ())]
+    while stack:
+        value, path = stack.pop()
+        if len(path) > SCENE_NESTING_MAX:
+            return path
+        items = value.items() if isinstance(value, dict) else enumerate(value)
+        stack.extend((v, path + (k,)) for k, v in items if isinstance(v, (dict, list)))
+    return None
+
+
+def _long_number_line(text: str) -> int | None:
+    """The line of the first run of more than 4300 digits, or None."""
+    for m in re.finditer(r"[0-9_]+", text):
+        if len(m.group()) > 4300:
+            return text.count("\n", 0, m.start()) + 1
+    return None
 
 
 def load_scene(path: str | Path) -> list[Cell]:

@@ -18,8 +18,14 @@ _TOKEN = re.compile(
     r"|(?P<cpp>@@c\+\+\s*\(|@@\s*\()"
     r"|(?P<masm>@@masm\s*\()"
     r"|(?P<name>[A-Za-z_$@][\w$@!:]*(?:\[\d+\])?)"
-    r"|(?P<op>[-+*/()]))"
+    r"|(?P<op>[-+*/()]))",
+    re.ASCII,  # int() would read other scripts' digits: 0n\u0663 is no address
 )
+_BLANK = re.compile(r"\s*\Z")
+
+MAX_NESTING = 50
+"""Parentheses, signs and @@ switches nested deeper are refused: an address is a few levels
+deep, and each level is a few frames of Python's recursion (limit 1000)."""
 
 
 class _Unknown(Exception):
@@ -51,7 +57,7 @@ def _cpp_address(body: str) -> int:
         raise _Unknown
     struct, address = symbol
     for part in parts[1:]:
-        m = re.fullmatch(r"(\w+)(?:\[(\d+)\])?", part.strip())
+        m = re.fullmatch(r"(\w+)(?:\[([0-9]+)\])?", part.strip(), re.ASCII)
         if not m or struct not in layouts.STRUCTS:
             raise _Unknown
         member = next((x for x in layouts.STRUCTS[struct] if x.name == m.group(1)), None)
@@ -67,12 +73,13 @@ def _cpp_address(body: str) -> int:
 
 
 class _Parser:
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, depth: int = 0) -> None:
         self.text = text
         self.pos = 0
+        self.depth = depth
 
     def peek(self) -> re.Match[str] | None:
-        if self.pos >= len(self.text) or not self.text[self.pos :].strip():
+        if self.pos >= len(self.text) or _BLANK.match(self.text, self.pos):
             return None
         m = _TOKEN.match(self.text, self.pos)
         if not m:
@@ -108,29 +115,37 @@ class _Parser:
         return value
 
     def unary(self) -> int:
+        if self.depth >= MAX_NESTING:
+            raise _Unknown
+        self.depth += 1
+        try:
+            return self._unary()
+        finally:
+            self.depth -= 1
+
+    def _unary(self) -> int:
         m = self.take()
         if m.group("op") == "-":
             return -self.unary()
         if m.group("op") == "+":
             return self.unary()
-        if m.group("op") == "(":
+        if m.group("op") == "(" or m.group("masm") is not None:
+            # `@@masm(...)` is MASM already: read in place, like parentheses (cutting out
+            # its text first would rescan the rest of the line at every level)
             value = self.expr()
             if self.take().group("op") != ")":
                 raise _Unknown
             return value
         if m.group("num") is not None:
             return _number(m.group("num"))
-        if m.group("cpp") is not None or m.group("masm") is not None:
+        if m.group("cpp") is not None:
             depth, start = 1, self.pos
             while self.pos < len(self.text) and depth:
                 depth += {"(": 1, ")": -1}.get(self.text[self.pos], 0)
                 self.pos += 1
             if depth:
                 raise _Unknown
-            inner = self.text[start : self.pos - 1]
-            if m.group("masm") is not None:
-                return _Parser(inner).whole()
-            return _cpp_address(inner)
+            return _cpp_address(self.text[start : self.pos - 1])
         if m.group("name") is not None:
             symbol = layouts.resolve_symbol(m.group("name"))
             if symbol is None:

@@ -328,7 +328,7 @@ class _Reader:
             ("unreadable", "error", "memory unreadable (????????): missing, not zero"),
             ("not-a-number", "error", "not a number"),
             ("lossy", "warning", "only a lossy df float was dumped: the integer is uncertain"),
-            ("out-of-range", "error", "out of range: no value the client's field can hold"),
+            ("out-of-range", "error", "out of range for its type, read as missing"),
         ):
             items = [f for f in found if f[0] == code]
             if not items:

@@ -23,20 +23,25 @@ from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement
 from . import expr
 from .dt import DtDump
 from .image import MAX_BATCH, MemoryImage, WorldState, decode_batch
-from .values import f32_from_bits, parse_address, parse_float
+from .text import cut, excerpt
+from .values import f32_from_bits, fits_f32, parse_address, parse_float
+
+MAX_LINE_CHARS = 64 * 1024
+"""Longer lines are reported and skipped: cdb's longest are under 1 KiB, so they are damage."""
 
 _PIECE = re.compile(
-    r"((?:[ \t+][^\n]*\n)+)|((?:ACL1 (?:mem|begin|end) [^\n]*\n)+)|([^\n]*\n)"
+    r"((?:[ \t+][^\n]*+\n)+)|((?:ACL1 (?:mem|begin|end) [^\n]*+\n)+)|([^\n]*+\n)"
 )
 _PROMPT = re.compile(
     r"(?:\[[^\]\n]*\]\s?)?(?:\d+:\s?kd|\d+:\d+(?::[A-Za-z0-9_]+)?|kd)>(?: (.*)|\s*)\Z"
 )
-_ROW = re.compile(r"([0-9a-fA-F]{8}(?:`[0-9a-fA-F]{8})?)  +(\S.*?)\s*\Z")
+# The rest of the row up to its last non-space, in one pass (see dt.FIELD).
+_ROW = re.compile(r"([0-9a-fA-F]{8}(?:`[0-9a-fA-F]{8})?)  +(\S(?:.*\S)?)\s*\Z")
 _BREAK = re.compile(
     r"(Breakpoint \d+ hit)\s*\Z"
     r"|\([0-9a-fA-F]+\.[0-9a-fA-F]+\): (.*?) - code [0-9a-fA-F]+ \((?:first|second) chance\)"
 )
-_ELEMENT = re.compile(r"\[(\d+)\] @ ([0-9a-fA-F`]+)\s*\Z")
+_ELEMENT = re.compile(r"\[[0-9]+\] @ ([0-9a-fA-F`]+)\s*\Z")
 _LOCAL = re.compile(r"(?:Local var|Global var) @ (0x[0-9a-fA-F`]+) Type (\S+)")
 _HEX8 = re.compile(r"[0-9a-fA-F]{8}\Z")
 _ADDRESS_FIELD = re.compile(r"[0-9a-fA-F]{8} ")
@@ -151,7 +156,29 @@ class CaptureParser:
 
     # -- feeding -------------------------------------------------------------------------
     def feed(self, text: str) -> list[FrameData]:
-        """Consume complete lines (text ending in a newline); return the frames finished."""
+        """Consume complete lines (text ending in a newline); return the frames finished.
+
+        A line longer than MAX_LINE_CHARS is reported and skipped, never parsed.
+        """
+        if len(text) > MAX_LINE_CHARS:
+            done = 0
+            for start, end in _long_lines(text):
+                self._feed(text[done:start])
+                self.lines += 1
+                msg = (
+                    f"a line of {end - start:,} characters, longer than any cdb prints"
+                    f" (the limit is {MAX_LINE_CHARS:,}): skipped, not parsed"
+                )
+                self._say(self.lines, "warning", "line-too-long", msg)
+                done = end + 1
+            if done:
+                text = text[done:]
+        self._feed(text)
+        return self._take_decoded()
+
+    def _feed(self, text: str) -> None:
+        if not text.endswith("\n"):  # no piece matches a line without its end: drop it at
+            text = text[: text.rfind("\n") + 1]  # once, not retried at each character
         line = self.lines
         for m in _PIECE.finditer(text):
             block = m.group(1)
@@ -167,7 +194,6 @@ class CaptureParser:
                 self.lines = line
                 self._line(m.group(3)[:-1], line)
         self.lines = line
-        return self._take_decoded()
 
     def _take_decoded(self) -> list[FrameData]:
         out, self._decoded = self._decoded + self._decode_ready(), []
@@ -226,7 +252,7 @@ class CaptureParser:
         if text.startswith("["):
             m = _ELEMENT.match(text)
             if m:
-                self._element(int(m.group(1)), m.group(2), line)
+                self._element(m.group(1), line)
                 return
         if text.startswith(("Local var", "Global var")):
             m = _LOCAL.match(text)
@@ -308,11 +334,13 @@ class CaptureParser:
                     image.put_unreadable(index, line)
                 elif value is None:
                     image.put_garbage(index, token, line)
+                elif not fits_f32(token, value):  # df prints float32, whatever the field
+                    image.put_out_of_range(index, token, line, "f32")
                 else:
                     image.put_printed(index, value, line, text=token, as_float=True)
 
     # -- dt headers ----------------------------------------------------------------------
-    def _element(self, index: int, address_text: str, line: int) -> None:
+    def _element(self, address_text: str, line: int) -> None:
         address = parse_address(address_text)
         template = self._dt
         struct = template.struct if template else None
@@ -368,7 +396,7 @@ class CaptureParser:
             return
         want = _RECORD_FIELDS.get(kind)
         if want is None:
-            self._say(line, "error", "bad-record", f"unknown record kind {kind!r}")
+            self._say(line, "error", "bad-record", f"unknown record kind {excerpt(kind)}")
             return
         fields = parts[2:]
         if len(fields) != want:
@@ -386,7 +414,7 @@ class CaptureParser:
             return
         if not all(_HEX8.match(f) for f in fields):
             bad = next(f for f in fields if not _HEX8.match(f))
-            msg = f"ACL1 {kind} record: {bad!r} is not eight hex digits"
+            msg = f"ACL1 {kind} record: {excerpt(bad)} is not eight hex digits"
             self._say(line, "error", "not-a-number", msg)
             return
         values = [int(f, 16) for f in fields]
@@ -568,6 +596,23 @@ def _decode_mem_records(texts: list[str]) -> tuple[np.ndarray, np.ndarray, np.nd
     return words[heads].astype(np.int64), counts.astype(np.int64), words[is_data]
 
 
+def _long_lines(text: str):
+    """(start, end) of each complete line of `text` longer than MAX_LINE_CHARS, `end` at its
+    newline. Jumps from the last newline of each window of MAX_LINE_CHARS + 1 characters to
+    the next, so text of short lines costs one search per 64 KiB."""
+    limit, pos, size = MAX_LINE_CHARS, 0, len(text)
+    while size - pos > limit:
+        newline = text.rfind("\n", pos, pos + limit + 1)
+        if newline >= 0:
+            pos = newline + 1
+            continue
+        end = text.find("\n", pos + limit)
+        if end < 0:
+            return  # not a line yet: the rest of the text
+        yield pos, end
+        pos = end + 1
+
+
 def _ranges(indices: np.ndarray) -> str:
     shown = ", ".join(str(int(i)) for i in indices[:8])
     return shown + (f" and {len(indices) - 8} more" if len(indices) > 8 else "")
@@ -683,6 +728,7 @@ def _parse_dt(command: str) -> tuple[str | None, int | None, str | None, bool, s
             continue
         # Anything after the type and address names members to show: nothing to resolve.
     if type_name is not None and struct is None:
-        return None, None, type_name, True, f"dt of {type_name}: not a struct aclight reads"
+        warning = f"dt of {cut(type_name, 80)}: not a struct aclight reads"
+        return None, None, type_name, True, warning
     listing = type_name is not None and not address_given
     return struct, base, type_name, listing, None

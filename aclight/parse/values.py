@@ -82,11 +82,11 @@ INT_RANGES = {
 """The values each integer kind of the client's structs can hold."""
 
 RANGE_NOTES = {
-    "f32": "float32: -3.40282e+38 to 3.40282e+38",
-    "i32": "i32: -2147483648 to 2147483647",
-    "u32": "u32: 0 to 4294967295",
-    "bool": "bool: 0 to 255",
-    "ptr": "pointer: 0 to 0xffffffffffffffff",
+    "f32": "a float32 holds -3.40282e+38 to 3.40282e+38",
+    "i32": "an i32 holds -2147483648 to 2147483647",
+    "u32": "a u32 holds 0 to 4294967295",
+    "bool": "a bool holds 0 to 255",
+    "ptr": "a pointer holds 0 to 0xffffffffffffffff",
 }
 """Each kind's range, as a message says it."""
 
@@ -181,9 +181,9 @@ def parse_address(text: str) -> int | None:
     t = text.replace("`", "")
     if t.lower().startswith("0x"):
         t = t[2:]
-    if not t or len(t) > 16:
+    if not t or len(t) > 16 or not _HEX.match(t):  # int() takes "1_0", " 1" and "\u0663"
         return None
-    try:
-        return int(t, 16)
-    except ValueError:
-        return None
+    return int(t, 16)
+
+
+_HEX = re.compile(r"[0-9a-fA-F]+\Z")
