@@ -49,9 +49,11 @@ def vector(values: Sequence[float] | None, decimals: int = 2) -> Text:
 
 
 def _byte(channel: float) -> int:
+    """A display byte of a channel: clamped to [0, 1] first, so a huge value (1e308 · 255
+    would overflow) shows as full, a NaN as 0."""
     if not math.isfinite(channel):
         return 0
-    return max(0, min(255, int(channel * 255 + 0.5)))
+    return int(max(0.0, min(1.0, channel)) * 255 + 0.5)
 
 
 def swatch(rgb: Sequence[float] | None, with_numbers: bool = True) -> Text:

@@ -92,3 +92,16 @@ def test_explain_shows_every_vertex(width):
         assert f"v{v['vertex']}" in text
         assert has(text, f"{max(v['total']):.2f}")
     assert max(len(line) for line in text.splitlines()) <= width
+
+
+def test_a_huge_colour_is_drawn_not_a_crash():
+    # found by the fuzz campaign: a colour of 1e308 made the swatch's byte overflow
+    from rich.console import Console
+
+    from aclight.report import swatch
+
+    console = Console(width=80, record=True, color_system="truecolor")
+    for rgb in ((1e308, 0.5, -1e308), (float("inf"), float("nan"), 0.0)):
+        console.print(swatch(rgb))
+    text = console.export_text()
+    assert "1e+308" in text or "1.000" in text or "Infinity" in text
