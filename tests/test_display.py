@@ -104,4 +104,4 @@ def test_a_huge_colour_is_drawn_not_a_crash():
     for rgb in ((1e308, 0.5, -1e308), (float("inf"), float("nan"), 0.0)):
         console.print(swatch(rgb))
     text = console.export_text()
-    assert "1e+308" in text or "1.000" in text or "Infinity" in text
+    assert "Infinity" in text and "NaN" in text  # the non-finite values are shown as such
