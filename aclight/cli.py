@@ -369,6 +369,46 @@ CellRotationOpt = Annotated[str, typer.Option("--cell-rotation", help="w,x,y,z: 
 LitVaryingOpt = Annotated[
     str, typer.Option("--lit-varying", help="The vertex output that holds acdream's lit, in a RenderDoc export.")
 ]
+MODEL_OPTIONS = (
+    ("diffuse_val", DiffuseOpt, 1.0),
+    ("quantize", QuantizeOpt, True),
+    ("fix_d1", FixD1Opt, None),
+    ("fix_d2", FixD2Opt, None),
+    ("fix_d3", FixD3Opt, None),
+    ("fix_d4", FixD4Opt, None),
+    ("fixd_set", FixDSetOpt, FixDSet.pool),
+    ("leak", LeakOpt, None),
+    ("leak_point", LeakPointOpt, None),
+)
+"""The engines' model options, the same on every command that runs the engines."""
+
+
+def _model_options(command):
+    """Give a command the engines' model options (``MODEL_OPTIONS``, after its own) and hand
+    them to it as one ``Options`` in its ``options`` parameter: declared once, not per command."""
+    import functools
+    import inspect
+    import typing
+
+    hints = typing.get_type_hints(command, include_extras=True)
+    own = [p.replace(annotation=hints.get(p.name, p.annotation))
+           for p in inspect.signature(command).parameters.values() if p.name != "options"]
+    added = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=annotation, default=default)
+             for name, annotation, default in MODEL_OPTIONS]
+
+    @functools.wraps(command)
+    def with_options(**values):
+        v = {name: values.pop(name) for name, _, _ in MODEL_OPTIONS}
+        options = _options(v["diffuse_val"], v["quantize"], (v["fix_d1"], v["fix_d2"], v["fix_d3"], v["fix_d4"]),
+                           v["fixd_set"], v["leak"], v["leak_point"])
+        return command(options=options, **values)
+
+    parameters = own + added
+    with_options.__signature__ = inspect.Signature(parameters, return_annotation=None)  # type: ignore[attr-defined]
+    with_options.__annotations__ = {p.name: p.annotation for p in parameters}
+    return with_options
+
+
 SceneOpt = Annotated[
     Optional[Path], typer.Option("--scene", help="A TOML file of hand-written cells to add.")
 ]
@@ -457,6 +497,7 @@ def _print_found(source: str, diagnostics) -> None:
 
 
 @app.command("eval")
+@_model_options
 def eval_command(
     capture_file: Annotated[str, typer.Argument(metavar="CAPTURE", help="A cdb log.")],
     engine: Annotated[
@@ -469,21 +510,12 @@ def eval_command(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON document on stdout.")] = False,
     method: MethodOpt = "auto",
     explain_method: ExplainMethodOpt = False,
-    diffuse_val: DiffuseOpt = 1.0,
-    quantize: QuantizeOpt = True,
-    fix_d1: FixD1Opt = None,
-    fix_d2: FixD2Opt = None,
-    fix_d3: FixD3Opt = None,
-    fix_d4: FixD4Opt = None,
-    fixd_set: FixDSetOpt = FixDSet.pool,
-    leak: LeakOpt = None,
-    leak_point: LeakPointOpt = None,
+    options=None,
 ) -> None:
     """Each wall's brightness under each engine, and the retail bake against the capture."""
     from . import report
 
     engines = engine or _engine_names()
-    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, choice, _ = _evaluation(capture_file, scene, frame, engines, options, method)
     truths = evaluation.ground_truth() if "retail" in engines else ()
     places = evaluation.places()
@@ -536,6 +568,7 @@ def _dumps(doc) -> str:
 
 
 @app.command()
+@_model_options
 def diff(
     captures: Annotated[
         list[str], typer.Argument(metavar="CAPTURE [CAPTURE_B]", help="One capture: engine b against a on its walls. Two: their lights, added, removed and changed.")
@@ -561,15 +594,7 @@ def diff(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON document on stdout.")] = False,
     method: MethodOpt = "auto",
     explain_method: ExplainMethodOpt = False,
-    diffuse_val: DiffuseOpt = 1.0,
-    quantize: QuantizeOpt = True,
-    fix_d1: FixD1Opt = None,
-    fix_d2: FixD2Opt = None,
-    fix_d3: FixD3Opt = None,
-    fix_d4: FixD4Opt = None,
-    fixd_set: FixDSetOpt = FixDSet.pool,
-    leak: LeakOpt = None,
-    leak_point: LeakPointOpt = None,
+    options=None,
 ) -> None:
     """Wall by wall, engine b against engine a; exit 1 when any wall differs."""
     from . import report
@@ -583,7 +608,6 @@ def diff(
         return
     if len(captures) != 1:
         raise fail("diff takes one capture (engines) or two (their lights)", EXIT_USAGE)
-    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     placement = _placement(cell_origin, cell_rotation)
     capture, evaluation, diagnostics, choice, imported_notes = _evaluation(
         captures[0], scene, frame, [a, b], options, method, placement, lit_varying)
@@ -671,6 +695,7 @@ def _diff_captures(path_a: str, path_b: str, frame: int | None, as_json: bool) -
 
 
 @app.command()
+@_model_options
 def explain(
     capture_file: Annotated[str, typer.Argument(metavar="CAPTURE", help="A cdb log.")],
     wall: Annotated[str, typer.Option("--wall", "-w", help="The wall, e.g. c0100/w3 (see aclight eval).")],
@@ -682,21 +707,12 @@ def explain(
     cell_origin: CellOriginOpt = None,
     cell_rotation: CellRotationOpt = "1,0,0,0",
     lit_varying: LitVaryingOpt = "vLit",
-    diffuse_val: DiffuseOpt = 1.0,
-    quantize: QuantizeOpt = True,
-    fix_d1: FixD1Opt = None,
-    fix_d2: FixD2Opt = None,
-    fix_d3: FixD3Opt = None,
-    fix_d4: FixD4Opt = None,
-    fixd_set: FixDSetOpt = FixDSet.pool,
-    leak: LeakOpt = None,
-    leak_point: LeakPointOpt = None,
+    options=None,
 ) -> None:
     """One wall's vertices: each light's capped term, the running sum, and where clamps cut."""
     from . import report
     from .evaluate import EvaluateError
 
-    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     capture, evaluation, diagnostics, _, imported_notes = _evaluation(
         capture_file, scene, frame, [engine], options, "exact", _placement(cell_origin, cell_rotation), lit_varying)
     if engine.startswith("renderdoc:"):
@@ -760,6 +776,7 @@ def _write_picture(evaluation, engines, out_file: Path, view: str, reference: st
 
 
 @app.command()
+@_model_options
 def render(
     capture_file: Annotated[str, typer.Argument(metavar="CAPTURE", help="A cdb log.")],
     out_file: Annotated[Path, typer.Option("--out", "-o", metavar="FILE", help="The picture: .png or .svg.")],
@@ -772,19 +789,10 @@ def render(
                                        " their ranges; eye: from the player's eye.")] = View.plan,
     scene: SceneOpt = None,
     frame: FrameOpt = None,
-    diffuse_val: DiffuseOpt = 1.0,
-    quantize: QuantizeOpt = True,
-    fix_d1: FixD1Opt = None,
-    fix_d2: FixD2Opt = None,
-    fix_d3: FixD3Opt = None,
-    fix_d4: FixD4Opt = None,
-    fixd_set: FixDSetOpt = FixDSet.pool,
-    leak: LeakOpt = None,
-    leak_point: LeakPointOpt = None,
+    options=None,
 ) -> None:
     """A picture of the lit walls as each engine puts them on screen, and the ΔY map."""
     engines = ["retail", *[e for e in (engine or ["acdream-fixd"]) if e != "retail"]]
-    options = _options(diffuse_val, quantize, (fix_d1, fix_d2, fix_d3, fix_d4), fixd_set, leak, leak_point)
     _, evaluation, diagnostics, _, _ = _evaluation(capture_file, scene, frame, engines, options, "exact")
     _write_picture(evaluation, engines, out_file, view.value, "retail")
 
