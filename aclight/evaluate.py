@@ -19,6 +19,7 @@ import math
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -982,7 +983,7 @@ class CellEvaluation:
     results: Mapping[str, EngineResult]
     brightness: Mapping[str, tuple[WallBrightness, ...]]
 
-    @property
+    @cached_property  # find_wall, causes, tables and JSON all ask: worked out once
     def places(self) -> tuple[WallPlace, ...]:
         """Where each wall is (label, centroid, normal, area), in wall order."""
         local = np.array([v.position for v in self.cell.vertices], dtype=np.float64).reshape(-1, 3)
@@ -1038,7 +1039,7 @@ class FrameEvaluation:
         wanted = name.strip().lower()
         cell_part, _, wall_part = wanted.rpartition("/")
         cell_part = cell_part.removeprefix("0x").removeprefix("c")
-        places = {p.wall: p for c in self.cells for p in c.places}
+        places = self.places()
         hits = []
         for c in self.cells:
             ids = {f"{c.cell.cell_id & 0xFFFF:04x}", f"{c.cell.cell_id:08x}"}
