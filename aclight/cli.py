@@ -337,6 +337,8 @@ FixD4Opt = Annotated[
     Optional[bool],
     typer.Option("--fix-d4/--no-fix-d4", help="D-4 fixed: no sun on the shell (default: per engine)."),
 ]
+
+
 class FixDSet(str, enum.Enum):
     """The shell's own set under Fix D-2 (``aclight.engines.base.FIXD_SETS``)."""
 
@@ -465,8 +467,10 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         raise fail(str(exc), EXIT_INPUT) from None
     except ado.rd.RenderDocError as exc:
         raise fail(str(exc), EXIT_INPUT) from None
-    except ado.SpecError as exc:
-        raise fail(str(exc), EXIT_USAGE if "cell=" in str(exc) and "among" in str(exc) else EXIT_INPUT) from None
+    except ado.ExportMatchError as exc:
+        raise fail(str(exc), EXIT_INPUT) from None
+    except ado.SpecError as exc:  # a cell= the capture does not have
+        raise fail(str(exc), EXIT_USAGE) from None
     except ChoiceError as exc:  # a --leak member this scene does not have
         raise fail(str(exc), EXIT_USAGE) from None
     diagnostics = list(capture.diagnostics) + list(notes) + list(evaluation.diagnostics)
@@ -762,13 +766,14 @@ class View(str, enum.Enum):
 
 
 def _write_picture(evaluation, engines, out_file: Path, view: str, reference: str) -> None:
-    from .render import RenderError, render
+    from .render import RenderChoiceError, RenderError, render
 
     try:
         info = render(evaluation, engines, out_file, view=view, reference=reference)
+    except RenderChoiceError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
     except RenderError as exc:
-        usage = any(w in str(exc) for w in ("written as", "view", "not evaluated"))
-        raise fail(str(exc), EXIT_USAGE if usage else EXIT_INPUT) from None
+        raise fail(str(exc), EXIT_INPUT) from None
     err.print(f"picture written to {info.path} ({info.view} view; panels: {'; '.join(info.panels)})",
               markup=False, soft_wrap=True)
     for n in info.notes:

@@ -108,6 +108,11 @@ class RenderError(AclightError, ValueError):
     view, an engine that was not evaluated, a file that cannot be written)."""
 
 
+class RenderChoiceError(RenderError):
+    """A picture asked for in a way that cannot be drawn: a view, engine or file type the
+    caller chose (a usage error, where RenderError itself is the input's)."""
+
+
 # ----------------------------------------------------------------------------- rasteriser
 
 
@@ -432,7 +437,7 @@ def _plan(evaluation: FrameEvaluation, surfaces: list[_Surface], size: int) -> _
     if ceilings:
         notes.append(f"plan view leaves the ceilings out: {', '.join(ceilings)}")
     if not nets:
-        raise RenderError("nothing to draw in the plan view: no cell has a floor or a wall that can be folded flat")
+        raise RenderChoiceError("nothing to draw in the plan view: no cell has a floor or a wall that can be folded flat")
 
     # pull the cells apart from the largest, along the line between their centres, until
     # no two nets come within `gap` of each other
@@ -565,7 +570,7 @@ def eye_position(evaluation: FrameEvaluation) -> NDArray[np.float64]:
     L = evaluation.lights.lights
     row = find_viewer_light(L, evaluation.options.viewer_light) if len(L) else None
     if row is None:
-        raise RenderError("the eye view needs the viewer light (a white dynamic light of intensity 2.25, "
+        raise RenderChoiceError("the eye view needs the viewer light (a white dynamic light of intensity 2.25, "
                           "2 m above the player) and this capture has none: use --view plan")
     return L.position[row] + np.array([0.0, 0.0, EYE_HEIGHT_M - VIEWER_LIGHT_ABOVE_FEET_M])
 
@@ -709,7 +714,7 @@ def picture(
 ) -> Picture:
     """The panels ``render`` draws, as arrays (see ``render`` for the arguments)."""
     if view not in VIEWS:
-        raise RenderError(f"unknown view {view!r} (valid: {', '.join(VIEWS)})")
+        raise RenderChoiceError(f"unknown view {view!r} (valid: {', '.join(VIEWS)})")
     if not isinstance(size, (int, np.integer)) or isinstance(size, bool) or size < 64:
         raise RenderError(f"size must be a whole number of pixels ≥ 64; got {size!r}")
     names = list(dict.fromkeys(engines))
@@ -717,7 +722,7 @@ def picture(
         raise RenderError("no engine to draw: name at least one")
     missing = [e for e in [*names, reference] if e not in evaluation.engines]
     if missing:
-        raise RenderError(f"engine {missing[0]!r} was not evaluated (evaluated: {', '.join(evaluation.engines)})")
+        raise RenderChoiceError(f"engine {missing[0]!r} was not evaluated (evaluated: {', '.join(evaluation.engines)})")
     if look_at is not None:
         target = np.asarray(look_at, dtype=np.float64).reshape(-1)
         if target.shape != (3,) or not np.isfinite(target).all():
@@ -868,7 +873,7 @@ def render(
     """
     path = Path(out)
     if path.suffix.lower() not in FORMATS:
-        raise RenderError(f"{path}: a picture is written as {' or '.join(FORMATS)}; got "
+        raise RenderChoiceError(f"{path}: a picture is written as {' or '.join(FORMATS)}; got "
                           f"{path.suffix or 'no suffix'!r}")
     pic = picture(evaluation, engines, view=view, reference=reference, size=size, look_at=look_at)
     layout = pic.layout

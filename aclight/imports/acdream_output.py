@@ -48,7 +48,11 @@ SPEC_KEYS = ("vsin", "lightset", "lights", "stride", "instance", "cell")
 
 
 class SpecError(AclightError, ValueError):
-    """A ``renderdoc:`` specification that cannot be read."""
+    """A ``renderdoc:`` specification that cannot be read, or names a cell the capture lacks."""
+
+
+class ExportMatchError(SpecError):
+    """An export whose vertices cannot be laid onto one captured cell (the input's fault)."""
 
 
 @dataclass(frozen=True)
@@ -188,7 +192,8 @@ def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: st
     on it: lit from the export (NaN where no row matched), on screen min(lit, 1) per
     fragment (§8). With the light set exported, its decomposition is ``model``'s for the
     set acdream bound; without, it holds no light terms (``light_set_name`` "unknown").
-    Raises ``RenderDocError`` for an unreadable export, ``SpecError`` when no cell matches."""
+    Raises ``RenderDocError`` for an unreadable export, ``ExportMatchError`` when no one cell
+    matches, ``SpecError`` for a cell= the capture does not have."""
     vs_out, vs_in = _read(spec)
     out_src = vs_out.source
     notes: list[Located] = [(out_src, d) for d in vs_out.diagnostics]
@@ -215,11 +220,11 @@ def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: st
             break
     best = int(np.argmax(counts))
     if counts[best] == 0:
-        raise SpecError(f"{vs_out.source}: no vertex matches any captured cell within"
+        raise ExportMatchError(f"{vs_out.source}: no vertex matches any captured cell within"
                         f" {rd.MATCH_TOLERANCE_M * 1000:g} mm (name the cell with cell=0x...)")
     if counts.count(counts[best]) > 1 and spec.cell is None:
         tied = ", ".join(f"0x{c.cell.cell_id:08x}" for c, n in zip(candidates, counts) if n == counts[best])
-        raise SpecError(f"{vs_out.source} matches cells {tied} equally well: name one with cell=0x...")
+        raise ExportMatchError(f"{vs_out.source} matches cells {tied} equally well: name one with cell=0x...")
     cell, match = candidates[best], matches[best]
     notes += [(out_src, d) for d in match.diagnostics]
     label = cell_label(cell.cell.cell_id)
