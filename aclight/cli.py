@@ -450,16 +450,18 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         except AclightError as exc:  # an unreadable file or an invalid scene, one line each
             raise fail(str(exc), EXIT_INPUT) from None
     try:
-        if spec is not None and not extra and not any(f.cells for f in capture.frames):
-            if placement is None:
-                raise fail(f"{capture.source} holds no cell geometry: give --cell-origin x,y,z (and"
-                           " --cell-rotation w,x,y,z) to place the walls of the RenderDoc export", EXIT_USAGE)
-            cell, imported_notes = ado.renderdoc_cell(spec, *placement)
+        geometry_from_export = spec is not None and not extra and not any(f.cells for f in capture.frames)
+        if geometry_from_export and placement is None:
+            raise fail(f"{capture.source} holds no cell geometry: give --cell-origin x,y,z (and"
+                       " --cell-rotation w,x,y,z) to place the walls of the RenderDoc export", EXIT_USAGE)
+        exports = ado.read_exports(spec) if spec is not None else None
+        if geometry_from_export:
+            cell, imported_notes = ado.renderdoc_cell(spec, exports, *placement)
             extra = [cell]
         lit, notes = scene_frame(capture, frame, extra)
         evaluation = evaluate_frame(lit, [e for e in engines if e != ado.NAME], options)
         if spec is not None:
-            evaluation, joined = ado.attach_renderdoc(evaluation, spec, lit_varying=lit_varying)
+            evaluation, joined = ado.attach_renderdoc(evaluation, spec, exports, lit_varying=lit_varying)
             imported_notes = (*imported_notes, *joined)
     except FrameChoiceError as exc:
         raise fail(str(exc), EXIT_USAGE) from None

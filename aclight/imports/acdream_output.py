@@ -116,17 +116,23 @@ def parse_spec(text: str) -> RenderDocSpec:
     )
 
 
-def _read(spec: RenderDocSpec) -> tuple[rd.MeshExport, rd.MeshExport | None]:
+Exports = tuple[rd.MeshExport, "rd.MeshExport | None"]
+"""The vertex output and (when given) the vertex input of the shell draw, as read."""
+
+
+def read_exports(spec: RenderDocSpec) -> Exports:
+    """The spec's Mesh Viewer CSVs, read once for everything that needs them."""
     vs_out = rd.read_mesh_csv(spec.vs_out)
     vs_in = rd.read_mesh_csv(spec.vs_in) if spec.vs_in is not None else None
     return vs_out, vs_in
 
 
-def renderdoc_cell(spec: RenderDocSpec, origin, rotation) -> tuple[Cell, tuple[Located, ...]]:
+def renderdoc_cell(spec: RenderDocSpec, exports: Exports, origin, rotation) -> tuple[Cell, tuple[Located, ...]]:
     """A cell built from the export itself (positions, normals and triangles of the vertex
     input, or of the output when it carries them), placed at ``origin`` (m) turned by
-    ``rotation`` (w, x, y, z): for a capture that holds lights and no geometry."""
-    vs_out, vs_in = _read(spec)
+    ``rotation`` (w, x, y, z): for a capture that holds lights and no geometry. The
+    exports' own diagnostics are ``attach_renderdoc``'s to report."""
+    vs_out, vs_in = exports
     mesh = vs_in if vs_in is not None else vs_out
     positions, normals, triangles = rd.export_geometry(mesh, vs_out if vs_in is not None else None)
     cell = Cell(
@@ -139,7 +145,7 @@ def renderdoc_cell(spec: RenderDocSpec, origin, rotation) -> tuple[Cell, tuple[L
     note = Diagnostic(line=None, severity="info", code="renderdoc-geometry",
                       message=f"the walls come from {mesh.source}: {len(positions)} vertices,"
                               f" {len(triangles)} triangles, placed at {tuple(origin)}")
-    return cell, (*((mesh.source, d) for d in mesh.diagnostics), (mesh.source, note))
+    return cell, ((mesh.source, note),)
 
 
 def _bound_rows(spec: RenderDocSpec, evaluation: FrameEvaluation) -> tuple[tuple[int, ...] | None, list[Located]]:
@@ -186,7 +192,7 @@ def _bound_rows(spec: RenderDocSpec, evaluation: FrameEvaluation) -> tuple[tuple
     return tuple(rows), [(src, d) for d in found]
 
 
-def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: str = "acdream",
+def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, exports: Exports, model: str = "acdream",
                      lit_varying: str = "vLit") -> tuple[FrameEvaluation, tuple[Located, ...]]:
     """The evaluation narrowed to the cell the export draws, with a ``renderdoc`` result
     on it: lit from the export (NaN where no row matched), on screen min(lit, 1) per
@@ -194,7 +200,7 @@ def attach_renderdoc(evaluation: FrameEvaluation, spec: RenderDocSpec, model: st
     set acdream bound; without, it holds no light terms (``light_set_name`` "unknown").
     Raises ``RenderDocError`` for an unreadable export, ``ExportMatchError`` when no one cell
     matches, ``SpecError`` for a cell= the capture does not have."""
-    vs_out, vs_in = _read(spec)
+    vs_out, vs_in = exports
     out_src = vs_out.source
     notes: list[Located] = [(out_src, d) for d in vs_out.diagnostics]
     notes += [(vs_in.source, d) for d in (vs_in.diagnostics if vs_in else ())]
