@@ -29,62 +29,20 @@ from rich.text import Text
 from . import report
 from .errors import InputError
 from .parse import FrameStream, capture_of
-from .parse.text import Decoder, sniff_encoding
 from .schemas import Capture, Diagnostic, Frame
 
 READ_BYTES = 1 << 20
 HEAD_BYTES = 256
 """The first bytes of the log, read again at each poll: a log rewritten from its start
 under the same name no longer begins with them."""
-SNIFF_BYTES = 4096
 CUT_OFF_CODES = frozenset({"truncated", "missing-slot", "missing-field"})
 """What a dump that stops part way leaves behind: its last line unfinished, slots the
 counts promise and fields of a slot never reached."""
 
 
 # -- reading ---------------------------------------------------------------------------------
-class _SettlingDecoder(Decoder):
-    """The stream's decoder, which picks the encoding from fewer than 4096 bytes once told
-    the log is idle: a small hit would otherwise stay unread while cdb sits at the next
-    breakpoint. It decodes up to the last complete line, so no character is cut."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.held = b""
-        self.settle = False
-
-    def feed(self, data: bytes, final: bool = False) -> str:
-        if self.encoding is not None:
-            return super().feed(data, final)
-        self.held += data
-        if final or len(self.held) >= SNIFF_BYTES:
-            data, self.held = self.held, b""
-            return super().feed(data, final)
-        if not self.settle:
-            return ""
-        encoding, bom = sniff_encoding(self.held)
-        cut = _after_last_line_end(self.held, encoding, bom)
-        if cut <= bom or sniff_encoding(self.held[:cut])[0] != encoding:
-            return ""
-        head, rest = self.held[:cut], self.held[cut:]
-        self.held = b""
-        return super().feed(head, final=True) + super().feed(rest)
-
-
-def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
-    if encoding not in ("utf-16-le", "utf-16-be"):
-        return data.rfind(b"\n") + 1
-    end = b"\n\x00" if encoding == "utf-16-le" else b"\x00\n"
-    at = data.rfind(end)
-    while at >= 0 and (at - bom) % 2:
-        at = data.rfind(end, 0, at + 1)
-    return at + 2 if at >= 0 else 0
-
-
 def _new_stream(source: str) -> FrameStream:
-    stream = FrameStream(None, source)  # type: ignore[arg-type]  # fed, never read
-    stream.decoder = _SettlingDecoder()
-    return stream
+    return FrameStream(None, source)  # type: ignore[arg-type]  # fed, never read
 
 
 def _identity(st: os.stat_result) -> tuple:
@@ -378,10 +336,7 @@ class _Follower:
 
     def idle(self) -> None:
         """No new data: a short log's encoding can be settled now."""
-        decoder = self.stream.decoder
-        if isinstance(decoder, _SettlingDecoder) and decoder.encoding is None and decoder.held:
-            decoder.settle = True
-            self.feed(b"")
+        self.take(self.stream.settle())
 
     def restart(self) -> None:
         """The log began again: the old one's frames stay counted, the new one is read

@@ -66,6 +66,10 @@ class FrameStream:
         """Decoded frames completed by these bytes (for following a growing log)."""
         return self._checked(self.parser.feed(self.decoder.feed(data)))
 
+    def settle(self) -> list[Frame]:
+        """Frames completed once a quiet input's encoding is settled (``Decoder.settle``)."""
+        return [to_model(f) for f in self._checked(self.parser.feed(self.decoder.settle()))]
+
     def finish_data(self) -> list[FrameData]:
         text = self.decoder.feed(b"", final=True)
         frames = self.parser.feed(text)

@@ -39,6 +39,10 @@ def sniff_encoding(head: bytes) -> tuple[str, int]:
     return "utf-8", 0
 
 
+SNIFF_BYTES = 4096
+"""How much of a file the encoding is chosen from, unless the input goes quiet first."""
+
+
 class Decoder:
     """Incremental bytes -> text with CRLF folded to LF, split on the last line end."""
 
@@ -52,7 +56,7 @@ class Decoder:
         """Text of every complete line so far (each ending in "\\n")."""
         if self._decoder is None:
             self._head += data
-            if len(self._head) < 4096 and not final:
+            if len(self._head) < SNIFF_BYTES and not final:
                 return ""
             data, self._head = self._head, b""
             self.encoding, bom = sniff_encoding(data)
@@ -66,10 +70,37 @@ class Decoder:
         self._tail = text[cut:]
         return text[:cut]
 
+    def settle(self) -> str:
+        """The input has gone quiet before SNIFF_BYTES arrived (a live log between two
+        breakpoint hits): choose the encoding from what has, and return the text of its
+        complete lines. Only bytes up to the last line end are decoded, so no character is
+        cut; with no line end yet, or when those bytes alone would read as another
+        encoding, nothing is settled and the bytes wait."""
+        if self._decoder is not None or not self._head:
+            return ""
+        held = self._head
+        encoding, bom = sniff_encoding(held)
+        cut = _after_last_line_end(held, encoding, bom)
+        if cut <= bom or sniff_encoding(held[:cut])[0] != encoding:
+            return ""
+        self._head = b""
+        return self.feed(held[:cut], final=True) + self.feed(held[cut:])
+
     @property
     def partial(self) -> str:
         """The last, unfinished line (no line end yet)."""
         return self._tail
+
+
+def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
+    """The offset just past the last line end of ``data`` in ``encoding`` (0 if none)."""
+    if encoding not in ("utf-16-le", "utf-16-be"):
+        return data.rfind(b"\n") + 1
+    end = b"\n\x00" if encoding == "utf-16-le" else b"\x00\n"
+    at = data.rfind(end)
+    while at >= 0 and (at - bom) % 2:
+        at = data.rfind(end, 0, at + 1)
+    return at + 2 if at >= 0 else 0
 
 
 def iter_text(stream: BinaryIO, chunk_bytes: int = CHUNK_BYTES) -> Iterator[tuple[str, Decoder]]:
