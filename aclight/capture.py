@@ -30,7 +30,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import AclightError
+from .errors import AclightError, InputError
 from .schemas import Capture, Diagnostic
 
 DETACH_WAIT = 10.0
@@ -53,6 +53,10 @@ a capture that printed one is not what its scripts meant to capture."""
 
 class CaptureSetupError(AclightError):
     """cdb cannot be started: not found, a directory, not executable."""
+
+
+class CaptureNoLog(AclightError):
+    """cdb ended before it wrote the log (it could not attach, or failed at once)."""
 
 
 @dataclass
@@ -177,6 +181,11 @@ def run(
         result.capture, result.stopped_by = follow(log, alive=lambda: process.poll() is None, stop=stop)
     except KeyboardInterrupt:
         result.stopped_by = "interrupt"
+    except InputError:
+        if process.poll() is None:
+            raise
+        reader.join(timeout=2.0)
+        raise CaptureNoLog(f"cdb exited with code {process.returncode} before writing {log}") from None
     finally:
         if process.poll() is None:
             _detach(process, result)
@@ -199,8 +208,8 @@ def _detach(process: subprocess.Popen, result: CaptureRun) -> None:
     except (OSError, ValueError):
         pass
     try:
-        process.wait(timeout=DETACH_WAIT)
-        result.detached = True
+        # qd ends cdb with 0; any other code is cdb failing on the way out, not a detach
+        result.detached = process.wait(timeout=DETACH_WAIT) == 0
     except subprocess.TimeoutExpired:
         process.kill()
         result.ended = True

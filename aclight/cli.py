@@ -905,13 +905,10 @@ def capture(
                           frames=frames, seconds=seconds, on_line=cdb_said)
     except session.CaptureSetupError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
-    except InputError as exc:  # cdb wrote no log
-        run = None
-        problem = str(exc)
-    else:
-        problem = None
-    if run is None:
-        raise fail(f"{problem}: cdb did not start the capture (its words are above)", EXIT_INPUT)
+    except session.CaptureNoLog as exc:
+        raise fail(f"{exc} (cdb's words are above)", EXIT_INPUT) from None
+    except InputError as exc:  # cdb is running but wrote no log in time
+        raise fail(f"{exc}: cdb did not start the capture (its words are above)", EXIT_INPUT) from None
     if run.capture is not None:
         _print_diagnostics(run.capture)
     for d in run.problems:
@@ -926,7 +923,7 @@ def capture(
     if any(d.code == "attach-failed" for d in run.problems):
         raise fail(f"cdb could not attach to pid {pid} (exit code {run.exit_code})", EXIT_INPUT)
     if not run.detached and run.exit_code:
-        raise fail(f"cdb exited with code {run.exit_code} before the capture was stopped", EXIT_INPUT)
+        raise fail(f"cdb exited with code {run.exit_code} (stopped by: {run.stopped_by})", EXIT_INPUT)
     if run.problems:
         raise typer.Exit(EXIT_FINDINGS)
 

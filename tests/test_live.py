@@ -136,6 +136,7 @@ def test_a_cdb_that_cannot_attach_is_reported_in_its_own_words(tmp_path, monkeyp
     result = capture(cdb, tmp_path / "s.log")
     assert result.exit_code == EXIT_INPUT
     assert "Cannot debug pid 4242, Win32 error 0n87" in result.stderr
+    assert "cdb exited with code 1 before writing" in flat(result.stderr) and "waited" not in result.stderr
     assert "0 frames" not in result.output and "Traceback" not in result.output
 
 
@@ -151,6 +152,15 @@ def test_a_cdb_that_dies_mid_capture_is_exit_3(tmp_path, monkeypatch):
     result = capture(cdb, tmp_path / "s.log")
     assert result.exit_code == EXIT_INPUT
     assert "cdb exited with code 3" in flat(result.stderr)
+
+
+def test_a_cdb_that_fails_while_detaching_is_not_called_detached(tmp_path, monkeypatch):
+    # found by hand: the stand-in that dies answers the break-in by exiting 3, which was
+    # reported as "cdb detached; the client keeps running" and exit 0
+    cdb = stand_in(tmp_path, monkeypatch, "die")
+    result = capture(cdb, tmp_path / "s.log", "--frames", "2")
+    assert result.exit_code == EXIT_INPUT
+    assert "detached" not in result.stderr and "cdb exited with code 3" in flat(result.stderr)
 
 
 def test_capture_with_a_missing_cdb_is_a_usage_error(tmp_path):
