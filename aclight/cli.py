@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -135,8 +136,10 @@ def _print_diagnostics(capture: Capture) -> None:
             err.print(report.diagnostic_line(capture.source, d), markup=False, soft_wrap=True)
 
 
-def _nothing_read(capture: Capture) -> bool:
-    return not capture.frames
+def _nothing_read(capture) -> bool:
+    if isinstance(capture, Capture):
+        return not capture.frames
+    return not capture.frame_count
 
 
 def _json_dump(document) -> None:
@@ -159,13 +162,13 @@ def parse(
     """Every light of every breakpoint hit: its values and the path the client sends it down."""
     from . import report
 
-    captures = [_load(f) for f in files]
-    unreadable = [c for c in captures if _nothing_read(c)]
     if as_json:
-        docs = [c.model_dump_json() for c in captures]
-        _json_dump(docs[0] if len(docs) == 1 else '{"captures": [' + ", ".join(docs) + "]}")
+        captures: list = _stream_json(files, frame)
+    else:
+        captures = [_load(f) for f in files]
+    unreadable = [c for c in captures if _nothing_read(c)]
     for capture in captures:
-        if not as_json:
+        if isinstance(capture, Capture):
             frames = capture.frames
             if frame is not None:
                 if not 0 <= frame < len(frames):
@@ -184,8 +187,55 @@ def parse(
         )
     if unreadable:
         raise typer.Exit(EXIT_INPUT)
+    if as_json and frame is not None:
+        for capture in captures:
+            if capture.frame_count <= frame:
+                msg = f"{capture.source}: no frame {frame} (it has {capture.frame_count})"
+                raise fail(msg, EXIT_USAGE)
     if strict and any(_is_finding(d) for c in captures for d in c.diagnostics):
         raise typer.Exit(EXIT_FINDINGS)
+
+
+@dataclass(frozen=True)
+class _Streamed:
+    """What is left of a capture `parse --json` wrote while reading it."""
+
+    source: str
+    diagnostics: list[Diagnostic]
+    frame_count: int
+
+
+def _stream_json(files: list[str], frame: int | None) -> list[_Streamed]:
+    """`parse --json`: each capture written to stdout while it is read, so memory stays
+    that of a batch of frames whatever the log's size."""
+    from .bundled import resolve_capture
+    from .parse import open_capture, write_json
+
+    stdout = sys.stdout
+    many = len(files) > 1
+    done = []
+    if many:
+        stdout.write('{"captures":[')
+    for k, path in enumerate(files):
+        try:
+            fs = open_capture(resolve_capture(path))
+        except InputError as exc:
+            raise fail(str(exc), EXIT_INPUT) from None
+        if k:
+            stdout.write(",")
+        try:
+            writer = write_json(fs, stdout, frame)
+        except OSError as exc:
+            raise fail(f"{path}: read failed ({exc.strerror})", EXIT_INPUT) from None
+        finally:
+            if fs.stream is not sys.stdin.buffer:
+                fs.stream.close()
+        done.append(_Streamed(fs.source, fs.diagnostics, writer.frames_seen))
+    if many:
+        stdout.write("]}")
+    stdout.write("\n")
+    stdout.flush()
+    return done
 
 
 def _engine_names() -> list[str]:

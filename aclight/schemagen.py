@@ -4,7 +4,23 @@ from __future__ import annotations
 
 import json
 
+from pydantic.json_schema import GenerateJsonSchema
+
 from .schemas import SCHEMA_MODELS
+
+NON_FINITE = ["NaN", "Infinity", "-Infinity"]
+"""How the documents spell a float that is not finite (``ser_json_inf_nan="strings"``)."""
+
+
+class _Schema(GenerateJsonSchema):
+    """Pydantic's schema, except that a float of a model that writes NaN and infinity as
+    strings says so: a capture with a NaN light is a valid document."""
+
+    def float_schema(self, schema):
+        number = super().float_schema(schema)
+        if schema.get("allow_inf_nan") is False:
+            return number
+        return {"anyOf": [number, {"enum": NON_FINITE}]}
 
 
 def schema_files() -> dict[str, str]:
@@ -16,6 +32,8 @@ def schema_files() -> dict[str, str]:
 
     files = {}
     for name, model in {**SCHEMA_MODELS, "scene": SceneFile, **CONTRACTS}.items():
-        schema = model.model_json_schema(mode="serialization")
+        config = model.model_config.get("ser_json_inf_nan")
+        generator = _Schema if config == "strings" else GenerateJsonSchema
+        schema = model.model_json_schema(mode="serialization", schema_generator=generator)
         files[f"{name}.schema.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
     return files

@@ -6,17 +6,20 @@ import io
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, TextIO
 
 import numpy as np
 
-from ..classify import D3DState, check_d3d_state, check_hardware_slots, classify_light, path_for
+from ..classify import D3DState, check_d3d, check_d3d_state, check_hardware_slots
 from ..errors import InputError, input_error
 from ..schemas import Capture, Diagnostic, Frame
+from .jsonout import JsonWriter
 from .stream import CaptureParser, FrameData
 from .text import CHUNK_BYTES, Decoder
 
-__all__ = ["CaptureParser", "FrameStream", "capture_of", "open_capture", "read_capture", "read_text"]
+__all__ = [
+    "CaptureParser", "FrameStream", "capture_of", "open_capture", "read_capture", "read_text", "write_json",
+]
 
 
 class FrameStream:
@@ -39,6 +42,11 @@ class FrameStream:
     def encoding(self) -> str:
         return self.decoder.encoding or "utf-8"
 
+    @property
+    def lines(self) -> int:
+        """Lines read so far, a cut-off last line included."""
+        return self.parser.lines + (1 if self.decoder.partial.strip() else 0)
+
     def _checked(self, frames: list[FrameData]) -> list[FrameData]:
         """Check the lights decoded field by field, and the hardware slots, as frames arrive.
 
@@ -50,7 +58,7 @@ class FrameStream:
             world = frame.world
             if world is not None:
                 for light in world.fallback:
-                    self.classified.extend(classify_light(light)[1])
+                    self.classified.extend(check_d3d(light))
             self.classified.extend(check_hardware_slots(frame.hardware_slots))
         return frames
 
@@ -121,8 +129,8 @@ def to_model(frame: FrameData) -> Frame:
     world = frame.world
     if world is not None:
         for cols in world.columns:
-            lights.extend(cols.models(*path_for(cols.list_name)))
-        lights.extend(classify_light(light)[0] for light in world.fallback)
+            lights.extend(cols.models())
+        lights.extend(world.fallback)
         lights.sort(key=lambda l: (_LIST_ORDER[l.list], l.index))
     return frame.model(lights)
 
@@ -162,7 +170,19 @@ def capture_of(fs: FrameStream, frames: list[Frame]) -> Capture:
     return Capture.model_construct(
         source=fs.source,
         encoding=fs.encoding,
-        lines=fs.parser.lines + (1 if fs.decoder.partial.strip() else 0),
+        lines=fs.lines,
         frames=frames,
         diagnostics=fs.diagnostics,
     )
+
+
+def write_json(fs: FrameStream, out: TextIO, frame: int | None = None) -> JsonWriter:
+    """The capture as one JSON document (the `Capture` contract) written to `out` while it
+    is read, a batch of frames at a time; `frame` keeps only that frame. Returns the
+    writer, which counts what it wrote."""
+    writer = JsonWriter(out, fs.source, frame)
+    while data := fs.stream.read(CHUNK_BYTES):
+        writer.frames(fs.feed_data(data), fs.encoding)
+    writer.frames(fs.finish_data(), fs.encoding)
+    writer.finish(fs.encoding, fs.lines, fs.diagnostics)
+    return writer

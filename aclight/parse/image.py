@@ -18,6 +18,7 @@ import numpy as np
 from .. import layouts
 from .text import cut, excerpt
 from .values import RANGE_NOTES, int_from_float_text
+from ..classify import path_for
 from ..schemas import LIGHT_TYPES, D3DLight, Diagnostic, Light, LightRef, build
 
 NONE, EXACT, PRINTED, UNREADABLE, GARBAGE, FLOAT_TEXT, OUT_OF_RANGE = 0, 1, 2, 3, 4, 5, 6
@@ -238,8 +239,9 @@ class LightColumns:
         """The first line of each row's dump."""
         return np.where(self.L > 0, self.L, np.iinfo(self.L.dtype).max).min(axis=1)
 
-    def models(self, path: str | None = None, reason: str | None = None) -> list[Light]:
-        return list(_plain_lights(self, path, reason).values())
+    def models(self) -> list[Light]:
+        """One model per light, with the path its list gives it (§1)."""
+        return [light_model(r) for r in light_records(self)]
 
 
 @dataclass
@@ -398,10 +400,6 @@ _LISTS = (
 )
 
 
-def decode(img: MemoryImage, report: Callable[[Diagnostic], None]) -> WorldState:
-    return decode_batch([img], report)[0][0]
-
-
 def decode_batch(
     images: list[MemoryImage], report: Callable[[Diagnostic], None]
 ) -> tuple[list[WorldState], dict[str, LightColumns]]:
@@ -539,7 +537,7 @@ def decode_batch(
                 report(_diag(at, "error", "missing-slot", msg, ref))
             else:
                 reader = _Reader(images[b], report, row_values(b))
-                fallback[b].append(_light(reader, list_name, slot, first, ref))
+                fallback[b].append(light_model(_light_record(reader, list_name, slot, first, ref)))
     out = []
     for b, img in enumerate(images):
         if img.nonfinite:
@@ -600,9 +598,11 @@ def _bits_nan(bits: int) -> bool:
     return (bits & 0x7F800000) == 0x7F800000 and bool(bits & 0x007FFFFF)
 
 
-def _plain_lights(cols: LightColumns, path, reason) -> dict[int, Light]:
-    """Models of plain lights, decoded column-wise."""
+def light_records(cols: LightColumns) -> list[dict]:
+    """Each plain light of `cols` as the values of a :class:`Light`, in field order, decoded
+    column-wise: what `models` builds and what the streaming JSON writer prints."""
     list_name, F, I, S = cols.list_name, cols.F, cols.I, cols.S
+    path, reason = path_for(list_name)
     slots = cols.slots.tolist()
     c = _COL
     present = S != NONE
@@ -619,7 +619,7 @@ def _plain_lights(cols: LightColumns, path, reason) -> dict[int, Light]:
         return [tuple(v) if ok else None for v, ok in zip(vals, oks)]
 
     has_d3d = present[:, _D3D_COLS].any(axis=1).tolist()
-    d3d: list[D3DLight | None] = [None] * len(slots)
+    d3d: list[dict | None] = [None] * len(slots)
     if any(has_d3d):
         fields = {
             "type": column("light.Type"),
@@ -630,15 +630,13 @@ def _plain_lights(cols: LightColumns, path, reason) -> dict[int, Light]:
             "direction": group("light.Direction.", "xyz"),
             "range": column("light.Range"),
             "falloff": column("light.Falloff"),
+            "attenuation": list(zip(*(column(f"light.Attenuation{k}") for k in range(3)))),
             "theta": column("light.Theta"),
             "phi": column("light.Phi"),
         }
-        att = list(zip(*(column(f"light.Attenuation{k}") for k in range(3))))
         for row, has in enumerate(has_d3d):
             if has:
-                d3d[row] = build(
-                    D3DLight, **{k: v[row] for k, v in fields.items()}, attenuation=att[row]
-                )
+                d3d[row] = {k: v[row] for k, v in fields.items()}
     types = I[:, c["info.type"]].tolist()
     cells = (I[:, c["cellID"]] & 0xFFFFFFFF).tolist()
     exact = ((S == EXACT) | ~present).all(axis=1).tolist()
@@ -651,33 +649,42 @@ def _plain_lights(cols: LightColumns, path, reason) -> dict[int, Light]:
     cone = column("info.cone_angle")
     dist = column("distancesq")
     index = column("d3dLightIndex")
-    out = {}
-    for row, slot in enumerate(slots):
-        out[slot] = build(
-            Light,
-            list=list_name,
-            index=slot,
-            address=layouts.slot_address(list_name, slot),
-            type=LIGHT_TYPES[types[row]],
-            position=position[row],
-            orientation=orientation[row],
-            color=color[row],
-            intensity=intensity[row],
-            falloff=falloff[row],
-            cone_angle=cone[row],
-            cell_id=cells[row],
-            distance_sq=dist[row],
-            d3d_light_index=index[row],
-            d3d=d3d[row],
-            exact=exact[row],
-            line=lines[row],
-            path=path,
-            path_reason=reason,
-        )
-    return out
+    return [
+        {
+            "list": list_name,
+            "index": slot,
+            "address": layouts.slot_address(list_name, slot),
+            "type": LIGHT_TYPES[types[row]],
+            "position": position[row],
+            "orientation": orientation[row],
+            "color": color[row],
+            "intensity": intensity[row],
+            "falloff": falloff[row],
+            "cone_angle": cone[row],
+            "cell_id": cells[row],
+            "distance_sq": dist[row],
+            "d3d_light_index": index[row],
+            "d3d": d3d[row],
+            "exact": exact[row],
+            "line": lines[row],
+            "path": path,
+            "path_reason": reason,
+        }
+        for row, slot in enumerate(slots)
+    ]
 
 
-def _light(reader: _Reader, list_name: str, slot: int, first: int, ref: LightRef) -> Light:
+def light_model(record: dict) -> Light:
+    """A :class:`Light` from a record of `light_records` or `_light_record` (values already
+    decoded and range-checked by the parser)."""
+    d3d = record["d3d"]
+    if d3d is not None:
+        record = record | {"d3d": build(D3DLight, **d3d)}
+    return build(Light, **record)
+
+
+def _light_record(reader: _Reader, list_name: str, slot: int, first: int, ref: LightRef) -> dict:
+    """A light with a problem, decoded field by field so each problem is named once."""
     img = reader.img
     base = first + slot * _LIGHT_WORDS
     words = base + _ALL_WORDS
@@ -705,27 +712,27 @@ def _light(reader: _Reader, list_name: str, slot: int, first: int, ref: LightRef
             msg = f"{label}: LIGHTINFO.type {type_code} is none of 0 point, 1 directional, 2 spot"
             reader.report(_diag(line or None, "error", "bad-type", msg, ref))
     exact = bool((img.state[words][img.state[words] != NONE] == EXACT).all())
-    return build(
-        Light,
-        list=list_name,
-        index=slot,
-        address=layouts.slot_address(list_name, slot),
-        type=light_type,
-        position=_tup(got, "info.offset.m_fOrigin.", "xyz"),
-        orientation=_tup(got, "info.offset.q", "wxyz"),
-        color=_tup(got, "info.color.", "rgb"),
-        intensity=got["info.intensity"],
-        falloff=got["info.falloff"],
-        cone_angle=got["info.cone_angle"],
-        cell_id=None if got["cellID"] is None else int(got["cellID"]),
-        distance_sq=got["distancesq"],
-        d3d_light_index=None if got["d3dLightIndex"] is None else int(got["d3dLightIndex"]),
-        d3d=d3d,
-        exact=exact,
-        line=line,
-        path=None,
-        path_reason=None,
-    )
+    path, reason = path_for(list_name)
+    return {
+        "list": list_name,
+        "index": slot,
+        "address": layouts.slot_address(list_name, slot),
+        "type": light_type,
+        "position": _tup(got, "info.offset.m_fOrigin.", "xyz"),
+        "orientation": _tup(got, "info.offset.q", "wxyz"),
+        "color": _tup(got, "info.color.", "rgb"),
+        "intensity": got["info.intensity"],
+        "falloff": got["info.falloff"],
+        "cone_angle": got["info.cone_angle"],
+        "cell_id": None if got["cellID"] is None else int(got["cellID"]),
+        "distance_sq": got["distancesq"],
+        "d3d_light_index": None if got["d3dLightIndex"] is None else int(got["d3dLightIndex"]),
+        "d3d": d3d,
+        "exact": exact,
+        "line": line,
+        "path": path,
+        "path_reason": reason,
+    }
 
 
 def _tup(got: dict, prefix: str, names: str):
@@ -733,24 +740,23 @@ def _tup(got: dict, prefix: str, names: str):
     return None if any(p is None for p in parts) else tuple(float(p) for p in parts)
 
 
-def _d3d(dv: dict) -> D3DLight:
+def _d3d(dv: dict) -> dict:
     def t(prefix: str, names: str):
         return _tup(dv, f"light.{prefix}.", names)
 
-    return build(
-        D3DLight,
-        type=None if dv["light.Type"] is None else int(dv["light.Type"]),
-        diffuse=t("Diffuse", "rgba"),
-        specular=t("Specular", "rgba"),
-        ambient=t("Ambient", "rgba"),
-        position=t("Position", "xyz"),
-        direction=t("Direction", "xyz"),
-        range=dv["light.Range"],
-        falloff=dv["light.Falloff"],
-        attenuation=(dv["light.Attenuation0"], dv["light.Attenuation1"], dv["light.Attenuation2"]),
-        theta=dv["light.Theta"],
-        phi=dv["light.Phi"],
-    )
+    return {
+        "type": None if dv["light.Type"] is None else int(dv["light.Type"]),
+        "diffuse": t("Diffuse", "rgba"),
+        "specular": t("Specular", "rgba"),
+        "ambient": t("Ambient", "rgba"),
+        "position": t("Position", "xyz"),
+        "direction": t("Direction", "xyz"),
+        "range": dv["light.Range"],
+        "falloff": dv["light.Falloff"],
+        "attenuation": (dv["light.Attenuation0"], dv["light.Attenuation1"], dv["light.Attenuation2"]),
+        "theta": dv["light.Theta"],
+        "phi": dv["light.Phi"],
+    }
 
 
 def _spell(v: float) -> str:

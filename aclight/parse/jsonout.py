@@ -1,0 +1,171 @@
+"""`parse --json` as a stream: each frame is written as soon as it is parsed.
+
+The document is the :class:`~aclight.schemas.Capture` contract (``schemas/capture.schema.json``)
+with its keys in the model's order except ``lines``, which is known only at the end and so
+comes after ``frames``. Lights are written from their columns: a capture repeats the same
+lights hit after hit, so each distinct light (same slot, same words, same states) is turned
+into JSON text once per batch and reused with its own line number. Memory stays that of one
+batch of hits, whatever the size of the log.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import TextIO
+
+import numpy as np
+
+from .image import LightColumns, light_records
+from .stream import FrameData
+
+_DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode
+_LIST_ORDER = {"static": 0, "dynamic": 1}
+_TEMPLATE_CACHE = 4096
+"""Distinct lights whose JSON is remembered across batches (a capture has tens)."""
+
+
+@dataclass
+class JsonWriter:
+    """Writes one capture document to `out` a frame at a time.
+
+    ``frame`` keeps only the frame of that index (``parse --json --frame N``).
+    """
+
+    out: TextIO
+    source: str
+    frame: int | None = None
+    frames_seen: int = 0
+    frames_written: int = 0
+    lights_written: int = 0
+    _open: bool = False
+    _templates: dict[bytes, tuple[str, str]] = field(default_factory=dict)
+
+    def start(self, encoding: str) -> None:
+        if not self._open:
+            self.out.write(f'{{"source":{_DUMPS(self.source)},"encoding":{_DUMPS(encoding)},"frames":[')
+            self._open = True
+
+    def frames(self, frames: Iterable[FrameData], encoding: str) -> None:
+        for frame in frames:
+            self.frames_seen += 1
+            if self.frame is not None and frame.index != self.frame:
+                continue
+            self.start(encoding)
+            if self.frames_written:
+                self.out.write(",")
+            self.out.write(self.frame_json(frame))
+            self.frames_written += 1
+
+    def finish(self, encoding: str, lines: int, diagnostics: list) -> None:
+        self.start(encoding)
+        parts = ",".join(d.model_dump_json() for d in diagnostics)
+        self.out.write(f'],"lines":{lines},"diagnostics":[{parts}]}}')
+
+    # -- one frame -------------------------------------------------------------------------
+    def frame_json(self, frame: FrameData) -> str:
+        w = frame.world
+        head = {
+            "index": frame.index,
+            "line": frame.line,
+            "trigger": frame.trigger,
+            "ambient_color": w.ambient_color if w else None,
+            "sunlight_color": w.sunlight_color if w else None,
+            "sunlight": w.sunlight if w else None,
+            "sunlight_valid": w.sunlight_valid if w else None,
+            "num_static_lights": w.num_static_lights if w else None,
+            "num_dynamic_lights": w.num_dynamic_lights if w else None,
+        }
+        lights = self.lights_json(frame)
+        self.lights_written += len(lights)
+        cells = ",".join(c.model_dump_json() for c in frame.cells)
+        slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
+        return (
+            _DUMPS(_finite(head))[:-1]
+            + f',"lights":[{",".join(lights)}],"cells":[{cells}],"hardware_slots":[{slots}]}}'
+        )
+
+    def lights_json(self, frame: FrameData) -> list[str]:
+        w = frame.world
+        if w is None:
+            return []
+        texts: list[tuple[int, int, str]] = []
+        for cols in w.columns:
+            order = _LIST_ORDER[cols.list_name]
+            texts.extend(
+                (order, slot, text) for slot, text in zip(cols.slots.tolist(), self._columns_json(cols))
+            )
+        texts.extend((_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in w.fallback)
+        if w.fallback:
+            texts.sort(key=lambda t: (t[0], t[1]))
+        return [t[2] for t in texts]
+
+    def _columns_json(self, cols: LightColumns) -> list[str]:
+        """The JSON of each light of `cols`: distinct lights are formatted once."""
+        n = len(cols)
+        if n == 0:
+            return []
+        key = np.concatenate(
+            [
+                cols.slots.astype("<i8").reshape(n, 1).view(np.uint8),
+                np.ascontiguousarray(cols.F).view(np.uint8),
+                np.ascontiguousarray(cols.I).view(np.uint8),
+                np.ascontiguousarray(cols.S).view(np.uint8),
+            ],
+            axis=1,
+        )
+        rows = np.ascontiguousarray(key).view(np.dtype((np.void, key.shape[1]))).ravel()
+        unique, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+        keys = [u.tobytes() for u in unique]
+        missing = [k for k, b in enumerate(keys) if b not in self._templates]
+        if missing:
+            if len(self._templates) + len(missing) > _TEMPLATE_CACHE:
+                self._templates.clear()
+            records = light_records(cols.take(first[missing]))
+            for k, record in zip(missing, records):
+                self._templates[keys[k]] = _split_at_line(record)
+        templates = [self._templates[b] for b in keys]
+        lines = cols.lines().tolist()
+        return [
+            f"{templates[u][0]}{line}{templates[u][1]}"
+            for u, line in zip(inverse.ravel().tolist(), lines)
+        ]
+
+
+def _split_at_line(record: dict) -> tuple[str, str]:
+    """A light record's JSON around its line number, which is all that differs between
+    two dumps of the same light."""
+    record = dict(record)
+    if record["d3d"] is not None:
+        record["d3d"] = dict(record["d3d"])
+    record["line"] = 0
+    text = _DUMPS(_finite(record))
+    marker = '"line":0,'
+    at = text.index(marker) + len('"line":')
+    return text[:at], text[at + 1 :]
+
+
+def _finite(record: dict) -> dict:
+    """Columns hold finite floats only (non-finite lights take the careful path); a header
+    may not: NaN and infinity are written as the strings the schema names."""
+    out = {}
+    for k, v in record.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            v = _spell(v)
+        elif isinstance(v, tuple):
+            v = tuple(_spell(x) if isinstance(x, float) and not math.isfinite(x) else x for x in v)
+        elif isinstance(v, dict):
+            v = _finite(v)
+        out[k] = v
+    return out
+
+
+def _spell(v: float) -> str:
+    if math.isnan(v):
+        return "NaN"
+    return "Infinity" if v > 0 else "-Infinity"
+
+
+__all__ = ["JsonWriter"]

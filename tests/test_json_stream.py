@@ -1,0 +1,93 @@
+"""`parse --json` written while reading: the same document the models give, valid against
+the committed schema, whatever the capture."""
+
+import io
+import json
+
+import jsonschema
+import pytest
+from conftest import FIXTURES, ROOT, world_records
+from typer.testing import CliRunner
+
+from aclight.cli import app
+from aclight.parse import FrameStream, read_capture, read_text, write_json
+
+CAPTURES = sorted(FIXTURES.glob("*.log")) + [ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"]
+SCHEMA = json.loads((ROOT / "schemas" / "capture.schema.json").read_text(encoding="utf-8"))
+
+
+def streamed(data: bytes, source: str = "<text>", frame=None) -> str:
+    out = io.StringIO()
+    write_json(FrameStream(io.BytesIO(data), source), out, frame)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize("path", CAPTURES, ids=lambda p: p.name)
+def test_streamed_document_equals_the_models_and_validates(path):
+    text = streamed(path.read_bytes(), str(path))
+    doc = json.loads(text)
+    jsonschema.validate(doc, SCHEMA)
+    assert doc == json.loads(read_capture(path).model_dump_json())
+
+
+def test_a_light_repeated_across_hits_keeps_its_own_line():
+    # the same two lights dumped in three hits: their JSON is formatted once, reused with
+    # each dump's own line number
+    hit = world_records(n_static=2)
+    doc = json.loads(streamed((hit * 3).encode()))
+    lines = [[light["line"] for light in f["lights"]] for f in doc["frames"]]
+    assert len(lines) == 3
+    per_hit = hit.count("\n")
+    assert lines[1] == [n + per_hit for n in lines[0]]
+    assert lines[2] == [n + 2 * per_hit for n in lines[0]]
+    first, second = doc["frames"][0]["lights"], doc["frames"][1]["lights"]
+    assert [dict(l, line=0) for l in first] == [dict(l, line=0) for l in second]
+
+
+def test_two_lights_differing_in_one_word_are_not_confused():
+    # same slot, one bit apart in the intensity: a cache keyed on less than every word
+    # would print the first light's JSON for the second
+    a = world_records(n_static=1)
+    b = a.replace("42c80000", "42c80001", 1)
+    assert a != b
+    doc = json.loads(streamed((a + b).encode()))
+    i0, i1 = (f["lights"][0]["intensity"] for f in doc["frames"])
+    assert i0 == 100.0 and i1 == pytest.approx(100.00000762939453, abs=0) and i0 != i1
+
+
+def test_non_finite_header_values_are_written_as_strings():
+    text = "\n".join([
+        "0:000> dt acclient!LightParms 008672a0",
+        "   +0x000 ambient_color    : RGBColor",
+        "      +0x000 r                : 1.#QNAN",
+        "      +0x004 g                : 0.2",
+        "      +0x008 b                : inf",
+        "",
+    ])
+    doc = json.loads(streamed(text.encode()))
+    jsonschema.validate(doc, SCHEMA)
+    assert doc == json.loads(read_text(text).model_dump_json())
+
+
+def test_frame_option_keeps_one_frame_and_an_absent_one_is_a_usage_error():
+    runner = CliRunner()
+    hall = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
+    full = json.loads(runner.invoke(app, ["parse", "--json", hall]).stdout)
+    assert len(full["frames"]) > 1
+    one = runner.invoke(app, ["parse", "--json", "--frame", "1", hall])
+    assert one.exit_code == 0
+    doc = json.loads(one.stdout)
+    assert [f["index"] for f in doc["frames"]] == [1]
+    assert doc["frames"][0] == full["frames"][1]
+    missing = runner.invoke(app, ["parse", "--json", "--frame", "99", hall])
+    assert missing.exit_code == 2
+    assert "no frame 99" in missing.stderr
+
+
+def test_several_files_are_one_document_of_captures():
+    runner = CliRunner()
+    paths = [str(FIXTURES / "dd-rows.log"), str(FIXTURES / "df-rows.log")]
+    doc = json.loads(runner.invoke(app, ["parse", "--json", *paths]).stdout)
+    assert [c["source"] for c in doc["captures"]] == paths
+    for c in doc["captures"]:
+        jsonschema.validate(c, SCHEMA)
