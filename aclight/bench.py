@@ -25,8 +25,17 @@ from pathlib import Path
 from . import cdbwrite as w
 from . import layouts
 
-PARSE_TARGETS_MB_S = {"dt": 50.0, "printf": 100.0}
-"""The speed each text form must reach on one core (issue: capture ingestion)."""
+PARSE_TARGETS_MB_S = {"dt": 100.0, "printf": 200.0}
+"""The speed `parse --json` must reach on each text form, on one core."""
+
+PARSE_SMALL_MB = 10.0
+"""The small capture of the memory comparison: peak memory on the large one may be at most
+PARSE_MEMORY_GROWTH times this one's."""
+PARSE_MEMORY_GROWTH = 1.2
+
+PARSE_MODES = ("json", "data")
+"""json: `parse --json` to a null device, as a user's pipe gets it; data: the library's
+decoded, checked light arrays, as the engines read them."""
 
 VARIANTS = 8
 """Distinct breakpoint hits a generated capture cycles through."""
@@ -147,17 +156,19 @@ def write_capture(path: Path, form: str, size_mb: float) -> int:
 
 def _child(path: str, mode: str) -> dict:
 
-    from .parse import open_capture, to_model
+    from .parse import open_capture, write_json
 
     baseline = peak_rss_mb() * 1024
     stream = open_capture(path)
     frames = lights = 0
     started = time.perf_counter()
-    for frame in stream.iter_data():
-        frames += 1
-        if mode == "models":
-            lights += len(to_model(frame).lights)
-        else:
+    if mode == "json":
+        with open(os.devnull, "w", encoding="utf-8", buffering=1 << 20) as sink:
+            writer = write_json(stream, sink)
+        frames, lights = writer.frames_written, writer.lights_written
+    else:
+        for frame in stream.iter_data():
+            frames += 1
             lights += frame.light_count
     seconds = time.perf_counter() - started
     stream.stream.close()
@@ -200,7 +211,7 @@ def _run_child(path: Path, mode: str) -> dict:
 @dataclass(frozen=True)
 class ParseRow:
     form: str
-    mode: str  # "data": decoded and checked; "models": also one pydantic model per light
+    mode: str  # see PARSE_MODES
     size_mb: float
     seconds: float
     mb_per_s: float
@@ -216,24 +227,56 @@ class ParseRow:
     def ratio(self) -> float:
         return self.mb_per_s / self.target_mb_per_s
 
+    @property
+    def floor_share(self) -> float:
+        """aclight's speed as a share of reading and splitting the same file, same run."""
+        return self.mb_per_s / self.floor_mb_per_s
+
     def as_dict(self) -> dict:
-        return asdict(self) | {"ratio_to_target": self.ratio}
+        return asdict(self) | {"ratio_to_target": self.ratio, "share_of_floor": self.floor_share}
 
 
-def parse_benchmark(forms: list[str], size_mb: float, progress=None) -> list[ParseRow]:
-    """MB/s and peak memory for each form, at a quarter of `size_mb` and at `size_mb`."""
+@dataclass(frozen=True)
+class MemoryCheck:
+    """Peak memory of one form and mode on the small and the large capture."""
+
+    form: str
+    mode: str
+    small_mb: float
+    large_mb: float
+    small_peak_mb: float
+    large_peak_mb: float
+    limit: float = PARSE_MEMORY_GROWTH
+
+    @property
+    def growth(self) -> float:
+        return self.large_peak_mb / self.small_peak_mb
+
+    @property
+    def met(self) -> bool:
+        return self.growth <= self.limit
+
+    def as_dict(self) -> dict:
+        return asdict(self) | {"growth": self.growth, "met": self.met}
+
+
+def parse_benchmark(
+    forms: list[str], size_mb: float, progress=None, small_mb: float = PARSE_SMALL_MB
+) -> list[ParseRow]:
+    """MB/s and peak memory for each form and mode, at `small_mb` and at `size_mb`."""
     from .errors import ChoiceError
 
     for form in forms:
         if form not in FORMS:
             raise ChoiceError("text form", form, list(FORMS))
     rows = []
+    sizes = sorted({min(small_mb, size_mb), size_mb})
     with tempfile.TemporaryDirectory(prefix="aclight-bench-") as tmp:
         for form in forms:
-            for size in (size_mb / 4, size_mb):
+            for size in sizes:
                 path = Path(tmp) / f"{form}-{size:g}.log"
                 nbytes = write_capture(path, form, size)
-                for mode in ("data", "models"):
+                for mode in PARSE_MODES:
                     if progress:
                         progress(f"{form} {nbytes / 1e6:.0f} MB ({mode})")
                     got = _run_child(path, mode)
@@ -257,11 +300,23 @@ def parse_benchmark(forms: list[str], size_mb: float, progress=None) -> list[Par
     return rows
 
 
+def memory_checks(rows: list[ParseRow]) -> list[MemoryCheck]:
+    """Growth of peak memory from the smallest to the largest capture, per form and mode."""
+    checks = []
+    for form in dict.fromkeys(r.form for r in rows):
+        for mode in PARSE_MODES:
+            got = sorted((r for r in rows if r.form == form and r.mode == mode), key=lambda r: r.size_mb)
+            if len(got) >= 2:
+                a, b = got[0], got[-1]
+                checks.append(MemoryCheck(form, mode, a.size_mb, b.size_mb, a.peak_rss_mb, b.peak_rss_mb))
+    return checks
+
+
 def _main(argv: list[str]) -> None:
     if len(argv) == 3 and argv[0] == "child":
         print(json.dumps(_child(argv[1], argv[2])))
         return
-    raise SystemExit("usage: python -m aclight.bench child FILE data|models")
+    raise SystemExit("usage: python -m aclight.bench child FILE json|data")
 
 
 

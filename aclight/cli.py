@@ -1120,13 +1120,14 @@ def bench_methods(
 
 @bench_app.command("parse")
 def bench_parse(
-    size_mb: Annotated[float, typer.Option(callback=_positive("--size-mb"), help="Size of each generated capture, MB.")] = 100.0,
+    size_mb: Annotated[float, typer.Option(callback=_positive("--size-mb"), help="Size of the large generated capture, MB (the small one is 10 MB).")] = 300.0,
     forms: Annotated[
         str, typer.Option(help="Comma-separated text forms to measure: dt, printf.")
     ] = "dt,printf",
     as_json: Annotated[bool, typer.Option("--json", help="Figures as JSON.")] = False,
 ) -> None:
-    """Parse speed (MB/s) and peak memory on generated captures of growing size."""
+    """`parse --json` speed (MB/s, against its target and the machine's floor) and peak
+    memory, on generated captures of 10 MB and --size-mb."""
     from . import bench, report
 
     chosen = [f.strip() for f in forms.split(",") if f.strip()]
@@ -1134,10 +1135,12 @@ def bench_parse(
         rows = bench.parse_benchmark(chosen, size_mb)
     except AclightError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
+    memory = bench.memory_checks(rows)
     if as_json:
-        _json_dump(json.dumps([r.as_dict() for r in rows]))
+        _json_dump(json.dumps({"rows": [r.as_dict() for r in rows],
+                               "memory": [m.as_dict() for m in memory]}))
         return
-    out.print(report.parse_table(rows))
+    out.print(report.parse_table(rows, memory))
 
 
 @bench_app.command("diff")

@@ -754,39 +754,44 @@ def fragment_table(rows) -> Table:
     return table
 
 
-def parse_table(rows) -> Table:
-    """`aclight bench parse`: a row a (form, output, size)."""
+def parse_table(rows, memory=()) -> Table:
+    """`aclight bench parse`: a row a (form, output, size), then the memory checks."""
     table = Table(
         title="aclight parse speed (one core, fresh process per row, import time excluded)",
         title_justify="left",
     )
     for name, justify in (
-        ("form", "left"), ("output", "left"), ("size MB", "right"), ("s", "right"),
-        ("MB/s", "right"), ("target", "right"), ("ratio", "right"), ("lights", "right"),
-        ("peak RSS MB", "right"), ("of which imports", "right"), ("line split MB/s", "right"),
+        ("form", "left"), ("output", "left"), ("MB", "right"), ("s", "right"),
+        ("MB/s", "right"), ("target", "right"), ("ratio", "right"), ("floor MB/s", "right"),
+        ("lights", "right"), ("peak MB", "right"),
     ):
         table.add_column(name, justify=justify)
     for r in rows:
-        style = "green" if r.ratio >= 1 else "red"
+        style = ("green" if r.ratio >= 1 else "red") if r.mode == "json" else ""
         table.add_row(
-            r.form,
-            "arrays" if r.mode == "data" else "models",
+            "records" if r.form == "printf" else r.form,
+            "--json" if r.mode == "json" else "arrays",
             f"{r.size_mb:.0f}",
             f"{r.seconds:.2f}",
-            f"[{style}]{r.mb_per_s:.1f}[/]",
-            f"{r.target_mb_per_s:.0f}",
-            f"[{style}]{r.ratio:.2f}×[/]",
+            Text(f"{r.mb_per_s:.1f}", style=style),
+            f"{r.target_mb_per_s:.0f}" if r.mode == "json" else "",
+            Text(f"{r.ratio:.2f}×", style=style) if r.mode == "json" else "",
+            f"{r.floor_mb_per_s:.0f} ({r.floor_share:.0%})",
             f"{r.lights:,}",
             f"{r.peak_rss_mb:.0f}",
-            f"{r.baseline_rss_mb:.0f}",
-            f"{r.floor_mb_per_s:.0f} ({r.mb_per_s / r.floor_mb_per_s:.0%})",
         )
-    table.caption = (
-        "arrays: decoded, validated and checked lights, as engines read them; models: also"
-        " one pydantic model per light, as --json and the tables need. Peak memory should"
-        " not grow with size. line split: reading and splitting the same file in Python"
-        " alone, the floor under any line parser on this machine (and aclight's share of it)."
-    )
+    notes = [
+        f"peak memory {'records' if m.form == 'printf' else m.form} {'--json' if m.mode == 'json' else 'arrays'}:"
+        f" {m.small_peak_mb:.0f} MB at {m.small_mb:.0f} MB, {m.large_peak_mb:.0f} MB at {m.large_mb:.0f} MB,"
+        f" {m.growth:.2f}× (limit {m.limit:.1f}×) {'met' if m.met else 'NOT met'}"
+        for m in memory
+    ]
+    table.caption = "\n".join([
+        "--json: parse --json to a null device; arrays: the decoded, checked lights engines read.",
+        "floor: reading, decoding and splitting the same file into lines in Python alone, same"
+        " process (and aclight's share of it): it tells a slow machine from a slow parser.",
+        *notes,
+    ])
     table.caption_justify = "left"
     return table
 

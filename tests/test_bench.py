@@ -27,13 +27,21 @@ def test_generated_capture_parses_cleanly_with_every_light(tmp_path, form):
 
 
 def test_parse_benchmark_rows_are_consistent():
-    rows = bench.parse_benchmark(["printf"], 0.4)
-    assert [(r.form, r.mode) for r in rows] == [("printf", m) for m in ("data", "models")] * 2
+    rows = bench.parse_benchmark(["printf"], 0.4, small_mb=0.1)
+    assert [(r.form, r.mode) for r in rows] == [("printf", m) for m in ("json", "data")] * 2
     for r in rows:
         assert r.mb_per_s == pytest.approx(r.size_mb / r.seconds)
         assert r.ratio == pytest.approx(r.mb_per_s / bench.PARSE_TARGETS_MB_S["printf"])
         assert r.lights == 40 * r.frames and r.diagnostics == 0
         assert r.floor_mb_per_s > 0
+    # both modes read the same hits of each file
+    for size in {r.size_mb for r in rows}:
+        assert len({(r.frames, r.lights) for r in rows if r.size_mb == size}) == 1
+    checks = bench.memory_checks(rows)
+    assert [(c.form, c.mode) for c in checks] == [("printf", "json"), ("printf", "data")]
+    for c in checks:
+        assert c.small_mb < c.large_mb
+        assert c.met == (c.large_peak_mb <= 1.2 * c.small_peak_mb)
 
 
 def test_parse_benchmark_refuses_an_unknown_form():

@@ -31,6 +31,15 @@ FIELD = re.compile(r"( *)\+0x([0-9a-fA-F]+) ([^\s:]+) *:(?: (.*\S|))?\s*\Z")
 _BLOCK_FIELD = re.compile(r"^( *\+0x[0-9a-fA-F]+ [^\s:]+) *: ?([^\n]*)", re.M)
 _UNREADABLE = re.compile(r"\?\?+\Z")
 
+MAX_SHAPES = 16
+"""Block shapes remembered for the bulk path (a capture has two or three)."""
+
+# Bytes a float value may hold in the bulk path. Within them float() accepts exactly
+# FLOAT_GRAMMAR (no spaces, underscores, NaN words or other scripts' digits), so the bulk
+# and the careful path read every text alike; a text with any other byte takes the careful
+# path, which names what is wrong with it.
+_FLOAT_CHARS = b"0123456789.+-eE"
+
 # The first top-level member of each struct we decode, to name a dump cdb printed without
 # its command (inside a breakpoint's command string nothing is echoed).
 _FIRST_MEMBER = {layouts.STRUCTS[s][0].name: s for s in ("LightParms", "RenderLight", "LIGHTINFO")}
@@ -51,10 +60,24 @@ def _is_header(value: str | None) -> bool:
 
 @dataclass
 class _Plan:
-    """How a block of known shape maps onto the image."""
+    """A block shape seen before: its lines' fixed text and where each value goes.
 
-    float_rows: Callable  # picks the value text of each float row
-    int_rows: list[int]
+    Every line of a block of this shape starts with the same key text (indent, offset,
+    name, padding, ": "); member lines that hold no value (struct and array headers) are
+    the same whole line every time.
+    """
+
+    struct: str
+    lines: int
+    first_key: str
+    key_words: np.ndarray  # every row's fixed text, 8 bytes at a time (little-endian u64)
+    key_masks: np.ndarray  # the bytes of each word that are fixed text
+    key_row: np.ndarray  # the row of each word ...
+    key_col: np.ndarray  # ... and its column in the row
+    key_len: np.ndarray  # each row's fixed length
+    fixed_rows: np.ndarray  # rows that are fixed text through their end
+    float_rows: np.ndarray
+    int_rows: np.ndarray
     int_ranges: list[tuple[int, int]]  # what each int row's kind can hold
     rows: np.ndarray  # every value row: the floats, then the ints
     words: np.ndarray  # relative word (from the struct's base) of each, same order
@@ -75,62 +98,30 @@ class DtDump:
     started: bool = False
     reported: bool = False
 
-    # -- the shape-cached path ---------------------------------------------------------
+    # -- the bulk path ------------------------------------------------------------------
     def feed_block(
         self,
         block: str,
         first_line: int,
         image: MemoryImage,
         report: Callable[[Diagnostic], None],
-        cache: dict,
+        bulk: BulkReader,
+        start: int,
     ) -> None:
+        """A run of member lines (at offset `start` of the chunk `bulk` is reading): left to
+        the bulk reader when it starts a dump and has a shape seen before; line by line,
+        after the blocks held so far, otherwise."""
         if self.listing:
             return
-        pairs = _BLOCK_FIELD.findall(block)
-        if pairs and not self.stack and len(pairs) == block.count("\n"):
-            struct = self.struct or _FIRST_MEMBER.get(pairs[0][0].rsplit(" ", 1)[-1])
-            base = self.base
-            if base is None and struct is not None:
-                base = _SINGLETON_ADDRESS.get(struct)
-            if struct is not None and base is not None:
-                keys = tuple(map(itemgetter(0), pairs))
-                plan = cache.get((struct, keys), _UNSEEN)
-                if plan is _UNSEEN:
-                    plan = cache[(struct, keys)] = _make_plan(struct, keys)
-                if plan is not None and self._apply(plan, pairs, base, first_line, image):
-                    self.struct, self.base, self.started = struct, base, True
-                    self.stack = list(plan.end_stack)
-                    return
+        if not self.stack and bulk.defer(self, block, start, first_line, image, report):
+            return
+        bulk.flush()  # a dump that goes on: its earlier blocks first, in order
+        self.feed_lines(block, first_line, image, report)
+
+    def feed_lines(self, block: str, first_line: int, image: MemoryImage, report) -> None:
         for i, text in enumerate(block.split("\n")):
             if text.strip():
                 self.feed_line(text, first_line + i, image, report)
-
-    def _apply(self, plan: _Plan, pairs, base: int, first_line: int, image: MemoryImage) -> bool:
-        rel = (base - layouts.WORLD_LIGHTS_ADDRESS) // 4
-        if (base - layouts.WORLD_LIGHTS_ADDRESS) % 4 or rel < 0:
-            return False
-        if rel + plan.last_word >= WORDS:
-            return False
-        values = list(map(itemgetter(1), pairs))
-        ints = [parse_int(values[r]) for r in plan.int_rows]
-        if None in ints:
-            return False
-        if not all(lo <= v <= hi for v, (lo, hi) in zip(ints, plan.int_ranges)):
-            return False  # the careful path names each value out of its kind's range
-        floats = plan.float_rows(values)
-        joined = "".join(floats)
-        if not joined.isascii() or "_" in joined:
-            return False  # numpy, like float(), reads "1_0" and other scripts' digits
-        try:
-            numbers = np.array(floats + tuple(ints), dtype=np.float64)
-        except ValueError:
-            return False
-        if not math.isfinite(numbers.sum()):
-            return False  # the careful path names each non-finite value on its line
-        if np.abs(numbers).max() > FLT_MAX:
-            return False  # and each float beyond float32's range
-        image.put_printed_many(rel + plan.words, numbers, first_line + plan.rows)
-        return True
 
     # -- the careful path ----------------------------------------------------------------
     def feed_line(
@@ -197,12 +188,22 @@ class DtDump:
         image.put_printed(index, float(number), line, text=value)
 
 
-def _make_plan(struct: str, keys: tuple[str, ...]) -> _Plan | None:
+def _learn(struct: str, block: str) -> _Plan | None:
+    """The plan of a block whose every line is a member line, or None."""
+    pairs = _BLOCK_FIELD.findall(block)
+    texts = block.split("\n")[:-1]
+    if not pairs or len(pairs) != len(texts):
+        return None
+    return _make_plan(struct, tuple(key for key, _ in pairs), texts)
+
+
+def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | None:
     """The float and int rows of a block, or None when any row is not a plain member."""
     leaves = layouts.leaves(struct)
     known = layouts.member_paths(struct)
     stack: list[tuple[int, str]] = []
     float_rows, float_words, int_rows, int_words, int_ranges = [], [], [], [], []
+    fixed, fixed_rows = [], []
     for row, key in enumerate(keys):
         m = FIELD.match(key + " :")
         if not m:
@@ -214,14 +215,21 @@ def _make_plan(struct: str, keys: tuple[str, ...]) -> _Plan | None:
         stack.append((indent, name))
         if not stack[:-1] and row and name == _first_name(struct):
             return None  # a second dump of the same struct without an echo in between
+        text = texts[row]
+        if not text.isascii():
+            return None
         leaf = leaves.get(path)
         if leaf is None:
             if path not in known:
                 return None  # not a member of this struct: the careful path says so
+            fixed.append(text)
+            fixed_rows.append(row)
             continue
         offset, kind = leaf
-        if offset % 4:
+        colon = text.find(":")
+        if offset % 4 or text[colon : colon + 2] != ": ":
             return None
+        fixed.append(text[: colon + 2])
         if kind == "f32":
             float_rows.append(row)
             float_words.append(offset // 4)
@@ -231,16 +239,191 @@ def _make_plan(struct: str, keys: tuple[str, ...]) -> _Plan | None:
             int_ranges.append(INT_RANGES[kind])
     if not float_rows:
         return None  # nothing worth the fast path
-    pick = itemgetter(*float_rows)
+    lengths = np.array([len(k) for k in fixed], np.int64)
+    words, masks, word_row, word_col = [], [], [], []
+    for row, key in enumerate(fixed):
+        raw = key.encode("ascii")
+        for col in range(0, len(raw), 8):
+            piece = raw[col : col + 8]
+            words.append(int.from_bytes(piece.ljust(8, b"\0"), "little"))
+            masks.append((1 << (8 * len(piece))) - 1)
+            word_row.append(row)
+            word_col.append(col)
     return _Plan(
-        float_rows=(lambda v: pick(v)) if len(float_rows) > 1 else (lambda v: (pick(v),)),
-        int_rows=int_rows,
+        struct=struct,
+        lines=len(keys),
+        first_key=fixed[0],
+        key_words=np.array(words, np.uint64),
+        key_masks=np.array(masks, np.uint64),
+        key_row=np.array(word_row, np.int64),
+        key_col=np.array(word_col, np.int64),
+        key_len=lengths,
+        fixed_rows=np.array(fixed_rows, np.int64),
+        float_rows=np.array(float_rows, np.int64),
+        int_rows=np.array(int_rows, np.int64),
         int_ranges=int_ranges,
         rows=np.array(float_rows + int_rows, dtype=np.int64),
         words=np.array(float_words + int_words, dtype=np.int64),
         last_word=max(float_words + int_words),
         end_stack=tuple(stack),
     )
+
+
+class BulkReader:
+    """Reads the `dt` blocks of a chunk of text together.
+
+    A block that starts a dump and has a shape seen before is held back, and the dump
+    takes the state it will have once read. When the chunk ends (or anything must see the
+    image first), every held block is checked and read in a few numpy steps per shape: the
+    fixed text of every line compared byte for byte, every float value's bytes checked
+    against the grammar and parsed in one call. A block that fails any check is read by
+    the careful path, line by line, from the state its dump had before it.
+    """
+
+    def __init__(self) -> None:
+        self.shapes: dict[tuple[str, int], list[_Plan]] = {}
+        self._known = 0
+        self._text = ""
+        self._ascii = False
+        self._buf: np.ndarray | None = None
+        self._newlines: np.ndarray | None = None
+        self._words: np.ndarray | None = None
+        self._raw = b""
+        self._held: list[tuple] = []
+
+    def begin(self, text: str) -> None:
+        """A new chunk: the blocks held from the last one must have been flushed."""
+        self._text, self._ascii = text, text.isascii()
+        self._buf = self._newlines = None
+
+    def defer(self, dump: DtDump, block: str, start: int, first_line: int, image, report) -> bool:
+        if not self._ascii:
+            return False
+        struct = dump.struct
+        if struct is None:
+            head = block.split(":", 1)[0].split()
+            struct = _FIRST_MEMBER.get(head[-1] if head else "")
+        base = dump.base
+        if base is None and struct is not None:
+            base = _SINGLETON_ADDRESS.get(struct)
+        if struct is None or base is None:
+            return False
+        rel, misaligned = divmod(base - layouts.WORLD_LIGHTS_ADDRESS, 4)
+        if misaligned or rel < 0:
+            return False
+        lines = block.count("\n")
+        plan = self._shape(struct, block, lines)
+        if plan is None or rel + plan.last_word >= WORDS:
+            return False
+        self._held.append((dump, plan, start, first_line, image, report, rel,
+                           (dump.struct, dump.base, dump.started)))
+        dump.struct, dump.base, dump.started = struct, base, True
+        dump.stack = list(plan.end_stack)
+        image.touched = True  # the frame is not empty, whatever the checks find
+        return True
+
+    def _shape(self, struct: str, block: str, lines: int) -> _Plan | None:
+        for plan in self.shapes.get((struct, lines), ()):
+            if block.startswith(plan.first_key):
+                return plan
+        if self._known >= MAX_SHAPES:
+            return None
+        plan = _learn(struct, block)
+        if plan is not None:
+            self.shapes.setdefault((struct, lines), []).append(plan)
+            self._known += 1
+        return plan
+
+    def flush(self) -> None:
+        """Read every held block."""
+        if not self._held:
+            return
+        held, self._held = self._held, []
+        if self._buf is None:
+            raw = self._raw = self._text.encode("ascii") + bytes(8)  # 8 more: whole words
+            self._buf = np.frombuffer(raw, np.uint8)
+            self._newlines = np.flatnonzero(self._buf == 10)
+            # the 8 bytes from every offset, as one little-endian word: keys compare 8 at once
+            self._words = np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))
+        groups: dict[int, list[int]] = {}
+        for k, entry in enumerate(held):
+            groups.setdefault(id(entry[1]), []).append(k)
+        values: list[list | None] = [None] * len(held)
+        for ks in groups.values():
+            self._read(held, ks, values)
+        for entry, got in zip(held, values):  # in the order of the text: a later dump wins
+            dump, plan, start, first_line, image, report, rel, before = entry
+            if got is not None:
+                image.put_printed_block(rel, plan, got, first_line)
+                continue
+            dump.struct, dump.base, dump.started = before
+            dump.stack = []
+            end = int(self._newlines[np.searchsorted(self._newlines, start) + plan.lines - 1]) + 1
+            dump.feed_lines(self._text[start:end], first_line, image, report)
+
+    def _read(self, held: list[tuple], ks: list[int], values: list) -> None:
+        """Read the blocks `ks` (all of one shape) into `values`: each block's numbers in
+        the plan's order, left None for a block that fails a check."""
+        buf, nl = self._buf, self._newlines
+        plan: _Plan = held[ks[0]][1]
+        n = len(ks)
+        starts = np.array([held[k][2] for k in ks], np.int64)
+        first = np.searchsorted(nl, starts)
+        ends = nl[first[:, None] + np.arange(plan.lines)]  # each line's newline
+        begins = np.empty_like(ends)
+        begins[:, 0] = starts
+        begins[:, 1:] = ends[:, :-1] + 1
+        words = self._words[begins[:, plan.key_row] + plan.key_col]
+        ok = ((words & plan.key_masks) == plan.key_words).all(axis=1)
+        if len(plan.fixed_rows):
+            length = ends[:, plan.fixed_rows] - begins[:, plan.fixed_rows]
+            ok &= (length == plan.key_len[plan.fixed_rows]).all(axis=1)
+        # float values: from after the key to the end of the line, less trailing blanks
+        vs = begins[:, plan.float_rows] + plan.key_len[plan.float_rows]
+        ve = ends[:, plan.float_rows].copy()
+        for _ in range(4):
+            tail = buf[np.maximum(ve - 1, 0)]
+            blank = ((tail == 32) | (tail == 9) | (tail == 13)) & (ve > vs)
+            if not blank.any():
+                break
+            ve -= blank
+        else:
+            ok &= ~blank.any(axis=1)
+        ok &= (ve > vs).all(axis=1)
+        nf = len(plan.float_rows)
+        floats = np.zeros((n, nf))
+        if ok.any():
+            raw = self._raw
+            spans = zip(vs[ok].ravel().tolist(), ve[ok].ravel().tolist())
+            texts = [raw[a:b] for a, b in spans]
+            try:
+                if b"".join(texts).translate(None, _FLOAT_CHARS):
+                    raise ValueError("a byte outside the float grammar's")
+                parsed = np.array(list(map(float, texts)), np.float64)
+            except ValueError:  # find the blocks at fault, text by text
+                parsed = np.array([_grammar_float(t) for t in texts], np.float64)
+            floats[ok] = parsed.reshape(-1, nf)
+            with np.errstate(invalid="ignore"):
+                ok &= (np.abs(floats) <= FLT_MAX).all(axis=1)  # NaN: a text outside the grammar
+        text = self._text
+        int_begin = begins[:, plan.int_rows] + plan.key_len[plan.int_rows]
+        int_end = ends[:, plan.int_rows]
+        rows = floats.tolist()
+        for b in np.flatnonzero(ok).tolist():
+            ints = [parse_int(text[s:e]) for s, e in zip(int_begin[b].tolist(), int_end[b].tolist())]
+            if None in ints or not all(lo <= v <= hi for v, (lo, hi) in zip(ints, plan.int_ranges)):
+                continue  # the careful path names each value out of its kind's range
+            values[ks[b]] = rows[b] + ints
+
+
+def _grammar_float(text: bytes) -> float:
+    """The float a text in the grammar reads as; NaN (a failed check) for any other."""
+    if text.translate(None, _FLOAT_CHARS):
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
 
 
 def _first_name(struct: str) -> str:

@@ -91,7 +91,7 @@ class MemoryImage:
 
     __slots__ = (
         "state", "bits", "printed", "line", "garbage", "printed_text", "nonfinite",
-        "out_of_range", "touched", "has_printed", "_pending", "_runs",
+        "out_of_range", "touched", "has_printed", "_pending", "_runs", "_blocks",
     )
 
     def __init__(self) -> None:
@@ -109,6 +109,9 @@ class MemoryImage:
         self._pending: list[tuple[int, bytes, int]] = []
         # ... and runs decoded together: (first words, lengths, dwords, line per record).
         self._runs: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        # dt blocks read in bulk, written in one step when the image is next read or
+        # written word by word: (first word, plan, values, first line).
+        self._blocks: list[tuple[int, object, list, int]] = []
 
     @property
     def written(self) -> bool:
@@ -120,6 +123,43 @@ class MemoryImage:
             self.bits = np.zeros(WORDS, np.uint32)
             self.printed = np.zeros(WORDS, np.float64)
             self.line = np.zeros(WORDS, np.int32)
+        if self._blocks:
+            self._write_blocks()
+
+    def put_printed_block(self, rel: int, plan, values: list, first_line: int) -> None:
+        """A dt block's printed numbers (``plan.words`` from word `rel`, on lines
+        ``first_line + plan.rows``); written with the image's other blocks in one step."""
+        self._blocks.append((rel, plan, values, first_line))
+        self.has_printed = True
+        self.touched = True
+
+    def _write_blocks(self) -> None:
+        """Every pending block in the order it was read, so a later dump of a word wins."""
+        blocks, self._blocks = self._blocks, []
+        by_plan: dict[int, list[int]] = {}
+        for k, (_, plan, _, _) in enumerate(blocks):
+            by_plan.setdefault(id(plan), []).append(k)
+        index, values, lines, order = [], [], [], []
+        for ks in by_plan.values():
+            plan = blocks[ks[0]][1]
+            rel = np.array([blocks[k][0] for k in ks], np.int64)
+            first = np.array([blocks[k][3] for k in ks], np.int64)
+            index.append((rel[:, None] + plan.words).ravel())
+            values.append(np.array([blocks[k][2] for k in ks], np.float64).ravel())
+            lines.append((first[:, None] + plan.rows).ravel())
+            order.append(np.repeat(np.array(ks, np.int64), len(plan.words)))
+        index, values = np.concatenate(index), np.concatenate(values)
+        lines, order = np.concatenate(lines), np.concatenate(order)
+        if len(by_plan) > 1:
+            seq = np.argsort(order, kind="stable")
+            index, values, lines = index[seq], values[seq], lines[seq]
+        if np.bincount(index, minlength=WORDS).max() > 1:  # a word dumped twice: keep its last
+            _, last = np.unique(index[::-1], return_index=True)
+            keep = len(index) - 1 - last
+            index, values, lines = index[keep], values[keep], lines[keep]
+        self.printed[index] = values
+        self.state[index] = PRINTED
+        self.line[index] = lines
 
     def put_bits(self, address: int, words: np.ndarray, line: int) -> None:
         """Raw dwords starting at `address` (only the part inside world_lights is kept)."""
@@ -161,15 +201,6 @@ class MemoryImage:
         self.line[index] = line
         if text is not None:
             self.printed_text[index] = text
-        self.touched = True
-
-    def put_printed_many(self, indices: np.ndarray, values: np.ndarray, lines) -> None:
-        """Printed numbers at many words (raw dwords of the same words still win)."""
-        self._arrays()
-        self.printed[indices] = values
-        self.has_printed = True
-        self.state[indices] = PRINTED
-        self.line[indices] = lines
         self.touched = True
 
     def put_unreadable(self, index: int, line: int) -> None:
@@ -222,6 +253,15 @@ class LightColumns:
         return LightColumns(
             self.list_name, self.slots[lo:hi], self.F[lo:hi], self.I[lo:hi], self.S[lo:hi],
             self.L[lo:hi],
+        )
+
+    @staticmethod
+    def concat(parts: list[LightColumns]) -> LightColumns:
+        """The rows of several column sets of one list, in order."""
+        if len(parts) == 1:
+            return parts[0]
+        return LightColumns(
+            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in parts]) for a in "slots F I S L".split())
         )
 
     def take(self, rows: np.ndarray) -> LightColumns:
@@ -418,6 +458,8 @@ def decode_batch(
     printed = np.zeros((n, WORDS), np.float64)
     line = np.zeros((n, WORDS), np.int32)
     for b, img in enumerate(images):
+        if img._blocks:
+            img._arrays()
         if img.written:
             state[b], bits[b], printed[b], line[b] = img.state, img.bits, img.printed, img.line
     _flush(images, state, bits, line)

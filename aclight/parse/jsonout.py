@@ -49,15 +49,20 @@ class JsonWriter:
             self._open = True
 
     def frames(self, frames: Iterable[FrameData], encoding: str) -> None:
-        for frame in frames:
-            self.frames_seen += 1
-            if self.frame is not None and frame.index != self.frame:
-                continue
-            self.start(encoding)
+        frames = list(frames)
+        self.frames_seen += len(frames)
+        if self.frame is not None:
+            frames = [f for f in frames if f.index == self.frame]
+        if not frames:
+            return
+        self.start(encoding)
+        texts = self._batch_lights(frames)
+        for frame, lights in zip(frames, texts):
             if self.frames_written:
                 self.out.write(",")
-            self.out.write(self.frame_json(frame))
+            self.out.write(self.frame_json(frame, lights))
             self.frames_written += 1
+            self.lights_written += len(lights)
 
     def finish(self, encoding: str, lines: int, diagnostics: list) -> None:
         self.start(encoding)
@@ -65,7 +70,7 @@ class JsonWriter:
         self.out.write(f'],"lines":{lines},"diagnostics":[{parts}]}}')
 
     # -- one frame -------------------------------------------------------------------------
-    def frame_json(self, frame: FrameData) -> str:
+    def frame_json(self, frame: FrameData, lights: list[str]) -> str:
         w = frame.world
         head = {
             "index": frame.index,
@@ -78,8 +83,6 @@ class JsonWriter:
             "num_static_lights": w.num_static_lights if w else None,
             "num_dynamic_lights": w.num_dynamic_lights if w else None,
         }
-        lights = self.lights_json(frame)
-        self.lights_written += len(lights)
         cells = ",".join(c.model_dump_json() for c in frame.cells)
         slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
         return (
@@ -87,20 +90,32 @@ class JsonWriter:
             + f',"lights":[{",".join(lights)}],"cells":[{cells}],"hardware_slots":[{slots}]}}'
         )
 
-    def lights_json(self, frame: FrameData) -> list[str]:
-        w = frame.world
-        if w is None:
-            return []
-        texts: list[tuple[int, int, str]] = []
-        for cols in w.columns:
-            order = _LIST_ORDER[cols.list_name]
-            texts.extend(
-                (order, slot, text) for slot, text in zip(cols.slots.tolist(), self._columns_json(cols))
+    def _batch_lights(self, frames: list[FrameData]) -> list[list[str]]:
+        """The JSON of every light of each frame, in the models' order: the plain lights of
+        a whole batch formatted in one pass per list, lights with a problem by pydantic."""
+        per_frame: list[list[tuple[int, int, str]]] = [[] for _ in frames]
+        by_list: dict[str, list[tuple[int, LightColumns]]] = {}
+        for k, frame in enumerate(frames):
+            if frame.world is None:
+                continue
+            for cols in frame.world.columns:
+                by_list.setdefault(cols.list_name, []).append((k, cols))
+            per_frame[k].extend(
+                (_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in frame.world.fallback
             )
-        texts.extend((_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in w.fallback)
-        if w.fallback:
-            texts.sort(key=lambda t: (t[0], t[1]))
-        return [t[2] for t in texts]
+        for list_name, parts in by_list.items():
+            order = _LIST_ORDER[list_name]
+            joined = LightColumns.concat([c for _, c in parts])
+            texts = iter(self._columns_json(joined))
+            for k, cols in parts:
+                per_frame[k].extend((order, slot, next(texts)) for slot in cols.slots.tolist())
+        out = []
+        for k, frame in enumerate(frames):
+            texts = per_frame[k]
+            if frame.world is not None and frame.world.fallback or len(by_list) > 1:
+                texts.sort(key=lambda t: (t[0], t[1]))
+            out.append([t[2] for t in texts])
+        return out
 
     def _columns_json(self, cols: LightColumns) -> list[str]:
         """The JSON of each light of `cols`: distinct lights are formatted once."""

@@ -21,7 +21,7 @@ from .. import layouts
 from ..errors import CaptureError
 from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement, Vertex, build
 from . import expr
-from .dt import DtDump
+from .dt import BulkReader, DtDump
 from .image import MAX_BATCH, MemoryImage, WorldState, decode_batch
 from .text import cut, excerpt
 from .values import f32_from_bits, fits_f32, parse_address, parse_float
@@ -138,7 +138,7 @@ class CaptureParser:
         self._pending: list[str] = []
         self._dt: DtDump | None = None
         self._memory: str | None = None
-        self._plans: dict = {}
+        self._bulk = BulkReader()
         self._binary_lines = 0
 
     # -- reporting -----------------------------------------------------------------------
@@ -180,12 +180,15 @@ class CaptureParser:
         if not text.endswith("\n"):  # no piece matches a line without its end: drop it at
             text = text[: text.rfind("\n") + 1]  # once, not retried at each character
         line = self.lines
+        self._bulk.begin(text)
         for m in _PIECE.finditer(text):
             block = m.group(1)
             if block is not None:
                 if self._dt is None:
                     self._dt = self._dump_from_queue(line + 1)
-                self._dt.feed_block(block, line + 1, self._frame.image, self.report, self._plans)
+                self._dt.feed_block(
+                    block, line + 1, self._frame.image, self.report, self._bulk, m.start(1)
+                )
                 line += block.count("\n")
             elif m.group(2) is not None:
                 line = self._records(m.group(2), line)
@@ -193,6 +196,7 @@ class CaptureParser:
                 line += 1
                 self.lines = line
                 self._line(m.group(3)[:-1], line)
+        self._bulk.flush()
         self.lines = line
 
     def _take_decoded(self) -> list[FrameData]:
@@ -212,6 +216,7 @@ class CaptureParser:
 
     def _decode_ready(self) -> list[FrameData]:
         """Decode every hit finished so far, all in one batch."""
+        self._bulk.flush()
         ready, self._out = self._out, []
         if not ready:
             return []
@@ -297,6 +302,7 @@ class CaptureParser:
         address = parse_address(address_text)
         if address is None or self._memory == "other":
             return
+        self._bulk.flush()  # a dt block read before this row must be written before it
         tokens = rest.split()
         kind = self._memory or _guess_row(tokens)
         if kind == "pointer":
@@ -355,6 +361,7 @@ class CaptureParser:
         """A run of `ACL1 mem`, `begin` and `end` records, the bulk of a scripted capture;
         returns the last line. The mem records of the whole run are decoded in one step,
         then handed to the frame each belongs to as the begin records go by."""
+        self._bulk.flush()  # dt blocks read before these records are written before them
         texts = block.split("\n")
         texts.pop()
         other = [i for i, t in enumerate(texts) if not t.startswith("ACL1 mem ")]
@@ -425,6 +432,7 @@ class CaptureParser:
             self._say(line, "error", "bad-record", "ACL1 mem record needs an address and dwords")
             return
         address = int(parts[2], 16)
+        self._bulk.flush()
         image = self._frame.image
         for i, token in enumerate(parts[3:]):
             at = address + 4 * i

@@ -27,7 +27,10 @@ _C99_SPECIAL = re.compile(
 )
 # ASCII digits only (Python's \d and float() take any script's digits: cdb prints none), and
 # possessive so a long run of digits that is not a number fails in one pass, not n passes.
-_FLOAT = re.compile(r"[+-]?+(?:[0-9]++(?:\.[0-9]*+)?+|\.[0-9]++)(?:[eE][+-]?+[0-9]++)?+\Z")
+FLOAT_GRAMMAR = r"[+-]?+(?:[0-9]++(?:\.[0-9]*+)?+|\.[0-9]++)(?:[eE][+-]?+[0-9]++)?+"
+"""A finite float as cdb prints one, the one grammar every reader uses (the dt bulk path
+embeds it in its block patterns; a text outside it takes the careful path)."""
+_FLOAT = re.compile(FLOAT_GRAMMAR + r"\Z")
 
 FLT_MAX = 3.4028234663852886e38
 """The largest finite float32, (2 - 2^-23) * 2^127: the client's floats are float32."""
