@@ -25,10 +25,10 @@ __all__ = [
 class FrameStream:
     """Frames of one capture as they are read, classified; diagnostics as they come."""
 
-    def __init__(self, stream: BinaryIO, source: str, on_error: str = "collect") -> None:
+    def __init__(self, stream: BinaryIO, source: str, on_error: str = "collect", bulk: bool = True) -> None:
         self.stream = stream
         self.source = source
-        self.parser = CaptureParser(source, on_error=on_error)
+        self.parser = CaptureParser(source, on_error=on_error, bulk=bulk)
         self.parser.batch_hook = self._check_columns
         self.decoder = Decoder()
         self.classified: list[Diagnostic] = []

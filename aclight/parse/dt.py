@@ -280,7 +280,8 @@ class BulkReader:
     the careful path, line by line, from the state its dump had before it.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled
         self.shapes: dict[tuple[str, int], list[_Plan]] = {}
         self._known = 0
         self._text = ""
@@ -297,7 +298,7 @@ class BulkReader:
         self._buf = self._newlines = None
 
     def defer(self, dump: DtDump, block: str, start: int, first_line: int, image, report) -> bool:
-        if not self._ascii:
+        if not (self._ascii and self.enabled):
             return False
         struct = dump.struct
         if struct is None:

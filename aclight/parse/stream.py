@@ -120,9 +120,11 @@ class CaptureParser:
     """Feed text, get frames. Diagnostics accumulate in `diagnostics`.
 
     ``on_error="raise"`` stops at the first error with a :class:`CaptureError`.
+    ``bulk=False`` reads every dt line by the careful path (the reference the bulk path is
+    tested against: both give the same frames and diagnostics).
     """
 
-    def __init__(self, source: str = "<stdin>", on_error: str = "collect") -> None:
+    def __init__(self, source: str = "<stdin>", on_error: str = "collect", bulk: bool = True) -> None:
         self.source = source
         self.on_error = on_error
         self.diagnostics: list[Diagnostic] = []
@@ -138,7 +140,7 @@ class CaptureParser:
         self._pending: list[str] = []
         self._dt: DtDump | None = None
         self._memory: str | None = None
-        self._bulk = BulkReader()
+        self._bulk = BulkReader(enabled=bulk)
         self._binary_lines = 0
 
     # -- reporting -----------------------------------------------------------------------
