@@ -72,7 +72,8 @@ def test_eval_shows_every_wall_under_every_engine(width):
 @pytest.mark.parametrize("width", [80, 120])
 def test_parse_shows_every_light_figure(width):
     text, doc = text_and_json(width, "parse", HALL, "--frame", "5")
-    frame = doc["frames"][5]
+    (frame,) = doc["frames"]  # --frame keeps one frame in the JSON too
+    assert frame["index"] == 5
     lines = text.splitlines()
     for light in frame["lights"]:
         slot = ("S" if light["list"] == "static" else "D") + str(light["index"])

@@ -4,7 +4,7 @@ value or the same diagnostic, and nothing else in the capture changes."""
 import io
 
 from conftest import FIXTURES
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aclight.parse import FrameStream, capture_of
@@ -60,3 +60,57 @@ def test_the_bulk_path_is_the_one_taken_on_plain_dumps():
     fs = FrameStream(io.BytesIO(BASE.encode()), "<t>")
     list(fs)
     assert fs.parser._bulk.shapes, "no block shape was learnt: the bulk path never ran"
+
+
+# -- ACL1 mem records: the one-step decoder against the record-by-record reader ----------
+
+from conftest import world_records  # noqa: E402
+
+from aclight.parse import stream as stream_module  # noqa: E402
+
+RECORDS = world_records(n_static=3, n_dynamic=1)
+
+
+def read_records(text: str, monkeypatch, one_step: bool) -> str:
+    with monkeypatch.context() as m:
+        if not one_step:
+            m.setattr(stream_module, "_decode_mem_records", lambda block: None)
+        return read(text, True)
+
+
+def mutate_token(text: str, line_no: int, token_no: int, token: str) -> str:
+    lines = text.split("\n")
+    mem = [i for i, l in enumerate(lines) if l.startswith("ACL1 mem ")]
+    i = mem[line_no % len(mem)]
+    parts = lines[i].split(" ")
+    k = 3 + token_no % (len(parts) - 3)
+    parts[k] = token
+    lines[i] = " ".join(parts)
+    return "\n".join(lines)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(0, 400), st.integers(0, 64),
+       st.text(alphabet="0123456789abcdefABCDEFgG?`x \t\r", min_size=0, max_size=12))
+def test_mem_records_read_alike_one_step_and_one_by_one(monkeypatch, line_no, token_no, token):
+    text = mutate_token(RECORDS, line_no, token_no, token)
+    assert read_records(text, monkeypatch, True) == read_records(text, monkeypatch, False)
+
+
+def test_crlf_records_read_as_lf_records(monkeypatch):
+    crlf = RECORDS.replace("\n", "\r\n")
+    assert read_records(crlf, monkeypatch, True) == read_records(RECORDS, monkeypatch, True)
+
+
+def test_a_long_line_of_non_hex_bytes_cannot_pass_for_a_record(monkeypatch):
+    # 256 more non-hex bytes than a record has would wrap an 8-bit count back to the
+    # expected one: the line must still be refused, and named
+    lines = RECORDS.split("\n")
+    i = next(k for k, l in enumerate(lines) if l.startswith("ACL1 mem "))
+    n_tokens = len(lines[i].split(" ")) - 2
+    bad = "ACL1 mem " + " ".join(["zzzzzzzz"] * n_tokens)
+    lines[i] = bad
+    text = "\n".join(lines)
+    one = read_records(text, monkeypatch, True)
+    assert one == read_records(text, monkeypatch, False)
+    assert "not-a-number" in one or "bad-record" in one

@@ -222,7 +222,7 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
         if leaf is None:
             if path not in known:
                 return None  # not a member of this struct: the careful path says so
-            fixed.append(text)
+            fixed.append(text.removesuffix("\r"))
             fixed_rows.append(row)
             continue
         offset, kind = leaf
@@ -377,8 +377,9 @@ class BulkReader:
         words = self._words[begins[:, plan.key_row] + plan.key_col]
         ok = ((words & plan.key_masks) == plan.key_words).all(axis=1)
         if len(plan.fixed_rows):
-            length = ends[:, plan.fixed_rows] - begins[:, plan.fixed_rows]
-            ok &= (length == plan.key_len[plan.fixed_rows]).all(axis=1)
+            stop = ends[:, plan.fixed_rows]
+            stop = stop - (buf[stop - 1] == 13)  # a CR before the LF
+            ok &= (stop - begins[:, plan.fixed_rows] == plan.key_len[plan.fixed_rows]).all(axis=1)
         # float values: from after the key to the end of the line, less trailing blanks
         vs = begins[:, plan.float_rows] + plan.key_len[plan.float_rows]
         ve = ends[:, plan.float_rows].copy()

@@ -197,7 +197,7 @@ class CaptureParser:
             else:
                 line += 1
                 self.lines = line
-                self._line(m.group(3)[:-1], line)
+                self._line(m.group(3)[:-1].removesuffix("\r"), line)
         self._bulk.flush()
         self.lines = line
 
@@ -364,27 +364,26 @@ class CaptureParser:
         returns the last line. The mem records of the whole run are decoded in one step,
         then handed to the frame each belongs to as the begin records go by."""
         self._bulk.flush()  # dt blocks read before these records are written before them
-        texts = block.split("\n")
-        texts.pop()
-        other = [i for i, t in enumerate(texts) if not t.startswith("ACL1 mem ")]
-        mem = texts if not other else [t for t in texts if t.startswith("ACL1 mem ")]
-        decoded = _decode_mem_records(mem) if mem else None
+        decoded = _decode_mem_records(block)
         if decoded is None:
+            texts = block.split("\n")
+            texts.pop()
             for i, text in enumerate(texts):
-                self._record(text, line + 1 + i)
+                self._record(text.removesuffix("\r"), line + 1 + i)
             self.lines = line + len(texts)
             return self.lines
-        addresses, counts, words = decoded
+        n_lines, other, addresses, counts, words = decoded
         if other:
-            is_mem = np.ones(len(texts), bool)
+            is_mem = np.ones(n_lines, bool)
             is_mem[other] = False
             where = np.flatnonzero(is_mem)
+            texts = block.split("\n")
         else:
-            where = np.arange(len(texts))
+            where = np.arange(n_lines)
         numbers = where + (line + 1)
         word_at = np.concatenate(([0], np.cumsum(counts)))
         done = 0
-        for o in other + [len(texts)]:
+        for o in other + [n_lines]:
             upto = int(np.searchsorted(where, o))
             if upto > done:
                 self._frame.image.put_run(
@@ -392,9 +391,9 @@ class CaptureParser:
                     words[word_at[done] : word_at[upto]], numbers[done:upto],
                 )
                 done = upto
-            if o < len(texts):
-                self._record(texts[o], line + 1 + o)
-        self.lines = line + len(texts)
+            if o < n_lines:
+                self._record(texts[o].removesuffix("\r"), line + 1 + o)
+        self.lines = line + n_lines
         return self.lines
 
     def _record(self, text: str, line: int) -> None:
@@ -564,46 +563,62 @@ class CaptureParser:
         )
 
 
-def _decode_mem_records(texts: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(addresses, dword counts, dwords) of well-formed `ACL1 mem` records, all at once;
-    None when any is not, leaving them to the record-by-record path that names the fault.
+_NOT_HEX = np.ones(256, np.uint8)
+_NOT_HEX[np.frombuffer(b"0123456789abcdefABCDEF", np.uint8)] = 0
+_PREFIX_NOT_HEX = 4  # "ACL1 mem " less its hex letters A, C, 1, e and its last space
 
-    Well-formed: eight hex digits a token, one space before each. `bytes.fromhex` alone
-    would accept other groupings (it skips spaces), so the spaces are checked in place.
+
+def _hex_words(w: np.ndarray) -> np.ndarray:
+    """Eight hex digits read as one little-endian u64 each (first digit in the low byte)
+    -> the u32 they spell. Only digits give the right answer: the caller checks them."""
+    v = (w & np.uint64(0x0F0F0F0F0F0F0F0F)) + np.uint64(9) * ((w >> np.uint64(6)) & np.uint64(0x0101010101010101))
+    pairs = ((v << np.uint64(4)) | (v >> np.uint64(8))) & np.uint64(0x00FF00FF00FF00FF)
+    byte = np.uint64(0xFF)
+    out = ((pairs & byte) << np.uint64(24)) | (((pairs >> np.uint64(16)) & byte) << np.uint64(16))
+    out |= (((pairs >> np.uint64(32)) & byte) << np.uint64(8)) | ((pairs >> np.uint64(48)) & byte)
+    return out.astype(np.uint32)
+
+
+def _decode_mem_records(block: str):
+    """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `)
+    decoded in one step: (lines, the lines that are not mem records, addresses, dword
+    counts, dwords of the mem records); None when any mem record is not well formed,
+    leaving the run to the record-by-record path that names the fault.
+
+    Well formed: `ACL1 mem `, then the address and each dword as eight hex digits, one
+    space before each, and nothing else before the line end (CRLF or LF).
     """
-    joined = "\n".join(texts) + "\n"
-    try:
-        text = np.frombuffer(joined.encode("ascii"), np.uint8)
-    except UnicodeEncodeError:
+    if not block.isascii():
         return None
+    raw = block.encode("ascii") + bytes(8)
+    text = np.frombuffer(raw, np.uint8)[:-8]
     ends = np.flatnonzero(text == 10)
     starts = np.empty_like(ends)
     starts[0] = 0
     starts[1:] = ends[:-1] + 1
-    tail = ends - starts - 17  # after "ACL1 mem " and the address
+    is_mem = text[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
+    other = np.flatnonzero(~is_mem).tolist()
+    s = starts[is_mem]
+    e = ends[is_mem]
+    cr = text[e - 1] == 13  # a CR before the LF
+    tail = e - cr - s - 17  # after "ACL1 mem " and the address
     counts = tail // 9
-    if not ((tail % 9 == 0) & (counts >= 1) & (counts <= 64)).all():
+    if not len(s) or not ((tail % 9 == 0) & (counts >= 1) & (counts <= 64)).all():
         return None
-    # The spaces sit exactly before each token (the first two are the prefix's) and
-    # nowhere else: token k of line i starts 9k + 17 after the line does.
-    total = int(counts.sum())
-    if int(np.count_nonzero(text == 32)) != total + 2 * len(counts):
+    tokens = counts + 1  # the address, then the dwords
+    first = np.cumsum(tokens) - tokens
+    at = np.repeat(s + 9 - 9 * first, tokens) + 9 * np.arange(int(tokens.sum()))
+    if not (text[at - 1] == 32).all():
         return None
-    first = np.cumsum(counts) - counts
-    expected = 9 * np.arange(total) + np.repeat(starts + 17 - 9 * first, counts)
-    if not (text[expected] == 32).all():
+    # every other byte of a mem line is a hex digit: count the bytes that are not
+    not_hex = np.add.reduceat(_NOT_HEX[text], starts, dtype=np.int64)[is_mem]
+    if not (not_hex == _PREFIX_NOT_HEX + tokens + cr + 1).all():
         return None
-    try:
-        raw = bytes.fromhex(joined.replace("ACL1 mem ", ""))
-    except ValueError:
-        return None
-    words = np.frombuffer(raw, ">u4").astype(np.uint32)
-    if len(words) != int(counts.sum()) + len(counts):
-        return None
-    heads = np.cumsum(counts + 1) - (counts + 1)
+    # the 8 bytes from every offset as one word (the 8 bytes of padding keep it in range)
+    words = _hex_words(np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))[at])
     is_data = np.ones(len(words), bool)
-    is_data[heads] = False
-    return words[heads].astype(np.int64), counts.astype(np.int64), words[is_data]
+    is_data[first] = False
+    return len(starts), other, words[first].astype(np.int64), counts.astype(np.int64), words[is_data]
 
 
 def _long_lines(text: str):

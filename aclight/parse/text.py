@@ -44,7 +44,9 @@ SNIFF_BYTES = 4096
 
 
 class Decoder:
-    """Incremental bytes -> text with CRLF folded to LF, split on the last line end."""
+    """Incremental bytes -> text, split on the last line end. CRLF is left as it is: the
+    parser takes one CR off each line where it reads it (folding it here cost a pass over
+    every byte)."""
 
     def __init__(self) -> None:
         self.encoding: str | None = None
@@ -63,9 +65,6 @@ class Decoder:
             self._decoder = codecs.getincrementaldecoder(self.encoding)(errors="replace")
             data = data[bom:]
         text = self._tail + self._decoder.decode(data, final)
-        if "\r" in text:
-            # A CR at the very end may be half of a CRLF still to come.
-            text = text.replace("\r\n", "\n")
         cut = text.rfind("\n") + 1
         self._tail = text[cut:]
         return text[:cut]
@@ -88,8 +87,8 @@ class Decoder:
 
     @property
     def partial(self) -> str:
-        """The last, unfinished line (no line end yet)."""
-        return self._tail
+        """The last, unfinished line (no line end yet), less a CR that may be half a CRLF."""
+        return self._tail.removesuffix("\r")
 
 
 def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
