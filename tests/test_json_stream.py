@@ -5,6 +5,7 @@ import io
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 from conftest import FIXTURES, ROOT, world_records
 from typer.testing import CliRunner
@@ -91,3 +92,14 @@ def test_several_files_are_one_document_of_captures():
     assert [c["source"] for c in doc["captures"]] == paths
     for c in doc["captures"]:
         jsonschema.validate(c, SCHEMA)
+
+
+def test_lights_whose_hashes_collide_still_get_their_own_text(monkeypatch):
+    # every row hashes alike when the weights are zero: only the full comparison of the
+    # rows can keep two lights apart
+    from aclight.parse import jsonout
+
+    data = (world_records(n_static=3, n_dynamic=1) * 2).encode()
+    honest = streamed(data)
+    monkeypatch.setattr(jsonout, "_HASH_WEIGHTS", np.zeros(256, np.uint64))
+    assert streamed(data) == honest

@@ -23,6 +23,9 @@ from .stream import FrameData
 
 _DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode
 _LIST_ORDER = {"static": 0, "dynamic": 1}
+_HASH_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
+"""Odd multipliers of a row hash (fixed, so output never depends on a run: the hash only
+groups rows; equal texts are decided by comparing every byte)."""
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
 
@@ -122,7 +125,7 @@ class JsonWriter:
         n = len(cols)
         if n == 0:
             return []
-        key = np.concatenate(
+        key = np.ascontiguousarray(np.concatenate(
             [
                 cols.slots.astype("<i8").reshape(n, 1).view(np.uint8),
                 np.ascontiguousarray(cols.F).view(np.uint8),
@@ -130,10 +133,22 @@ class JsonWriter:
                 np.ascontiguousarray(cols.S).view(np.uint8),
             ],
             axis=1,
-        )
-        rows = np.ascontiguousarray(key).view(np.dtype((np.void, key.shape[1]))).ravel()
-        unique, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-        keys = [u.tobytes() for u in unique]
+        ))
+        # Rows are grouped by a hash of their bytes, then every row is compared with its
+        # group's first in full: two distinct lights never share a text.
+        width = -(-key.shape[1] // 8) * 8
+        padded = np.zeros((n, width), np.uint8)
+        padded[:, : key.shape[1]] = key
+        lanes = padded.view("<u8")
+        digest = (lanes * np.resize(_HASH_WEIGHTS, lanes.shape[1])).sum(axis=1, dtype=np.uint64)
+        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+        same = (lanes == lanes[first[inverse]]).all(axis=1)
+        if not same.all():  # a hash collision: those rows are their own groups
+            odd = np.flatnonzero(~same)
+            inverse[odd] = len(first) + np.arange(len(odd))
+            first = np.concatenate([first, odd])
+        keys = [padded[f].tobytes() for f in first.tolist()]
         missing = [k for k, b in enumerate(keys) if b not in self._templates]
         if missing:
             if len(self._templates) + len(missing) > _TEMPLATE_CACHE:
@@ -144,8 +159,7 @@ class JsonWriter:
         templates = [self._templates[b] for b in keys]
         lines = cols.lines().tolist()
         return [
-            f"{templates[u][0]}{line}{templates[u][1]}"
-            for u, line in zip(inverse.ravel().tolist(), lines)
+            f"{templates[u][0]}{line}{templates[u][1]}" for u, line in zip(inverse.tolist(), lines)
         ]
 
 

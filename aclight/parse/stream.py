@@ -372,18 +372,17 @@ class CaptureParser:
                 self._record(text.removesuffix("\r"), line + 1 + i)
             self.lines = line + len(texts)
             return self.lines
-        n_lines, other, addresses, counts, words = decoded
+        n_lines, other, texts, addresses, counts, words = decoded
         if other:
             is_mem = np.ones(n_lines, bool)
             is_mem[other] = False
             where = np.flatnonzero(is_mem)
-            texts = block.split("\n")
         else:
             where = np.arange(n_lines)
         numbers = where + (line + 1)
         word_at = np.concatenate(([0], np.cumsum(counts)))
         done = 0
-        for o in other + [n_lines]:
+        for k, o in enumerate(other + [n_lines]):
             upto = int(np.searchsorted(where, o))
             if upto > done:
                 self._frame.image.put_run(
@@ -392,7 +391,7 @@ class CaptureParser:
                 )
                 done = upto
             if o < n_lines:
-                self._record(texts[o].removesuffix("\r"), line + 1 + o)
+                self._record(texts[k].removesuffix("\r"), line + 1 + o)
         self.lines = line + n_lines
         return self.lines
 
@@ -563,26 +562,10 @@ class CaptureParser:
         )
 
 
-_NOT_HEX = np.ones(256, np.uint8)
-_NOT_HEX[np.frombuffer(b"0123456789abcdefABCDEF", np.uint8)] = 0
-_PREFIX_NOT_HEX = 4  # "ACL1 mem " less its hex letters A, C, 1, e and its last space
-
-
-def _hex_words(w: np.ndarray) -> np.ndarray:
-    """Eight hex digits read as one little-endian u64 each (first digit in the low byte)
-    -> the u32 they spell. Only digits give the right answer: the caller checks them."""
-    v = (w & np.uint64(0x0F0F0F0F0F0F0F0F)) + np.uint64(9) * ((w >> np.uint64(6)) & np.uint64(0x0101010101010101))
-    pairs = ((v << np.uint64(4)) | (v >> np.uint64(8))) & np.uint64(0x00FF00FF00FF00FF)
-    byte = np.uint64(0xFF)
-    out = ((pairs & byte) << np.uint64(24)) | (((pairs >> np.uint64(16)) & byte) << np.uint64(16))
-    out |= (((pairs >> np.uint64(32)) & byte) << np.uint64(8)) | ((pairs >> np.uint64(48)) & byte)
-    return out.astype(np.uint32)
-
-
 def _decode_mem_records(block: str):
     """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `)
-    decoded in one step: (lines, the lines that are not mem records, addresses, dword
-    counts, dwords of the mem records); None when any mem record is not well formed,
+    decoded in one step: (lines, the lines that are not mem records and their texts,
+    addresses, dword counts, dwords of the mem records); None when any mem record is not well formed,
     leaving the run to the record-by-record path that names the fault.
 
     Well formed: `ACL1 mem `, then the address and each dword as eight hex digits, one
@@ -590,14 +573,15 @@ def _decode_mem_records(block: str):
     """
     if not block.isascii():
         return None
-    raw = block.encode("ascii") + bytes(8)
-    text = np.frombuffer(raw, np.uint8)[:-8]
+    raw = bytearray(block.encode("ascii"))
+    text = np.frombuffer(raw, np.uint8)
     ends = np.flatnonzero(text == 10)
     starts = np.empty_like(ends)
     starts[0] = 0
     starts[1:] = ends[:-1] + 1
     is_mem = text[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
     other = np.flatnonzero(~is_mem).tolist()
+    other_texts = [block[starts[o] : ends[o]] for o in other]
     s = starts[is_mem]
     e = ends[is_mem]
     cr = text[e - 1] == 13  # a CR before the LF
@@ -610,15 +594,23 @@ def _decode_mem_records(block: str):
     at = np.repeat(s + 9 - 9 * first, tokens) + 9 * np.arange(int(tokens.sum()))
     if not (text[at - 1] == 32).all():
         return None
-    # every other byte of a mem line is a hex digit: count the bytes that are not
-    not_hex = np.add.reduceat(_NOT_HEX[text], starts, dtype=np.int64)[is_mem]
-    if not (not_hex == _PREFIX_NOT_HEX + tokens + cr + 1).all():
+    # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
+    # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
+    # other byte, shows in the length or raises).
+    text[(s[:, None] + np.arange(9)).ravel()] = 32
+    for o in other:
+        text[starts[o] : ends[o]] = 32
+    try:
+        decoded = bytes.fromhex(raw.decode("ascii"))
+    except ValueError:
         return None
-    # the 8 bytes from every offset as one word (the 8 bytes of padding keep it in range)
-    words = _hex_words(np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))[at])
+    if len(decoded) != 4 * len(at):
+        return None
+    words = np.frombuffer(decoded, ">u4").astype(np.uint32)
     is_data = np.ones(len(words), bool)
     is_data[first] = False
-    return len(starts), other, words[first].astype(np.int64), counts.astype(np.int64), words[is_data]
+    return (len(starts), other, other_texts, words[first].astype(np.int64), counts.astype(np.int64),
+            words[is_data])
 
 
 def _long_lines(text: str):
