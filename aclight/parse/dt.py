@@ -84,6 +84,15 @@ class _Plan:
     last_word: int
     end_stack: tuple[tuple[int, str], ...]
 
+    def ints_fit(self, ints: list[int]) -> bool:
+        """Whether every int of many blocks (one block after another) is in its kind's range."""
+        width = len(self.int_ranges)
+        for k, (lo, hi) in enumerate(self.int_ranges):
+            column = ints[k::width]
+            if min(column) < lo or max(column) > hi:
+                return False
+        return True
+
 
 @dataclass
 class DtDump:
@@ -107,13 +116,14 @@ class DtDump:
         report: Callable[[Diagnostic], None],
         bulk: BulkReader,
         start: int,
+        lines: int | None = None,
     ) -> None:
         """A run of member lines (at offset `start` of the chunk `bulk` is reading): left to
         the bulk reader when it starts a dump and has a shape seen before; line by line,
         after the blocks held so far, otherwise."""
         if self.listing:
             return
-        if not self.stack and bulk.defer(self, block, start, first_line, image, report):
+        if not self.stack and bulk.defer(self, block, start, first_line, image, report, lines):
             return
         bulk.flush()  # a dump that goes on: its earlier blocks first, in order
         self.feed_lines(block, first_line, image, report)
@@ -297,7 +307,9 @@ class BulkReader:
         self._text, self._ascii = text, text.isascii()
         self._buf = self._newlines = None
 
-    def defer(self, dump: DtDump, block: str, start: int, first_line: int, image, report) -> bool:
+    def defer(
+        self, dump: DtDump, block: str, start: int, first_line: int, image, report, lines=None
+    ) -> bool:
         if not (self._ascii and self.enabled):
             return False
         struct = dump.struct
@@ -312,7 +324,7 @@ class BulkReader:
         rel, misaligned = divmod(base - layouts.WORLD_LIGHTS_ADDRESS, 4)
         if misaligned or rel < 0:
             return False
-        lines = block.count("\n")
+        lines = block.count("\n") if lines is None else lines
         plan = self._shape(struct, block, lines)
         if plan is None or rel + plan.last_word >= WORDS:
             return False
@@ -408,14 +420,29 @@ class BulkReader:
             with np.errstate(invalid="ignore"):
                 ok &= (np.abs(floats) <= FLT_MAX).all(axis=1)  # NaN: a text outside the grammar
         text = self._text
-        int_begin = begins[:, plan.int_rows] + plan.key_len[plan.int_rows]
-        int_end = ends[:, plan.int_rows]
-        rows = floats.tolist()
-        for b in np.flatnonzero(ok).tolist():
-            ints = [parse_int(text[s:e]) for s, e in zip(int_begin[b].tolist(), int_end[b].tolist())]
-            if None in ints or not all(lo <= v <= hi for v, (lo, hi) in zip(ints, plan.int_ranges)):
-                continue  # the careful path names each value out of its kind's range
-            values[ks[b]] = rows[b] + ints
+        good = np.flatnonzero(ok)
+        if not len(good):
+            return
+        rows = floats[good].tolist()
+        if len(plan.int_rows):
+            # every int text of every good block in one list, then one range check
+            begin = (begins[good][:, plan.int_rows] + plan.key_len[plan.int_rows]).ravel().tolist()
+            end = ends[good][:, plan.int_rows].ravel().tolist()
+            ints = list(map(parse_int, [text[a:b] for a, b in zip(begin, end)]))
+            width = len(plan.int_rows)
+            if None in ints or not plan.ints_fit(ints):
+                per_block = [ints[i : i + width] for i in range(0, len(ints), width)]
+                fits = [None not in v and all(lo <= x <= hi for x, (lo, hi) in zip(v, plan.int_ranges))
+                        for v in per_block]
+            else:
+                per_block = [ints[i : i + width] for i in range(0, len(ints), width)]
+                fits = None
+            for j, b in enumerate(good.tolist()):
+                if fits is None or fits[j]:  # else the careful path names what is wrong
+                    values[ks[b]] = rows[j] + per_block[j]
+        else:
+            for j, b in enumerate(good.tolist()):
+                values[ks[b]] = rows[j]
 
 
 def _grammar_float(text: bytes) -> float:

@@ -188,10 +188,11 @@ class CaptureParser:
             if block is not None:
                 if self._dt is None:
                     self._dt = self._dump_from_queue(line + 1)
+                lines = block.count("\n")
                 self._dt.feed_block(
-                    block, line + 1, self._frame.image, self.report, self._bulk, m.start(1)
+                    block, line + 1, self._frame.image, self.report, self._bulk, m.start(1), lines
                 )
-                line += block.count("\n")
+                line += lines
             elif m.group(2) is not None:
                 line = self._records(m.group(2), line)
             else:
