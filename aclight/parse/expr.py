@@ -167,7 +167,3 @@ def evaluate(text: str) -> int | None:
     except (_Unknown, ValueError):
         return None
     return value if 0 <= value <= 0xFFFFFFFFFFFFFFFF else None
-
-
-def looks_numeric(text: str) -> bool:
-    return evaluate(text) is not None

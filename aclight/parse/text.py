@@ -8,8 +8,6 @@ are decoded incrementally, so memory stays flat however long the log is.
 from __future__ import annotations
 
 import codecs
-from collections.abc import Iterator
-from typing import BinaryIO
 
 CHUNK_BYTES = 1 << 22
 
@@ -100,21 +98,6 @@ def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
     while at >= 0 and (at - bom) % 2:
         at = data.rfind(end, 0, at + 1)
     return at + 2 if at >= 0 else 0
-
-
-def iter_text(stream: BinaryIO, chunk_bytes: int = CHUNK_BYTES) -> Iterator[tuple[str, Decoder]]:
-    """Complete-line text chunks of a binary stream; the Decoder keeps the cut-off tail."""
-    decoder = Decoder()
-    while True:
-        data = stream.read(chunk_bytes)
-        final = not data
-        text = decoder.feed(data or b"", final=final)
-        if text:
-            yield text, decoder
-        if final:
-            if decoder.partial.rstrip("\r"):
-                yield "", decoder
-            return
 
 
 def excerpt(text: str, limit: int = 40) -> str:
