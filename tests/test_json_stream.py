@@ -103,3 +103,18 @@ def test_lights_whose_hashes_collide_still_get_their_own_text(monkeypatch):
     honest = streamed(data)
     monkeypatch.setattr(jsonout, "_HASH_WEIGHTS", np.zeros(256, np.uint64))
     assert streamed(data) == honest
+
+
+def test_past_the_diagnostic_limit_the_rest_are_counted_not_kept(monkeypatch):
+    # a log of garbage must not keep a diagnostic per line in memory: past the limit they
+    # are counted by kind and named once at the end, and --strict still sees them
+    from aclight.parse import stream
+
+    monkeypatch.setattr(stream, "MAX_DIAGNOSTICS", 5)
+    text = "".join(f"ACL1 zork {k}\n" for k in range(12))
+    capture = read_text(text)
+    listed = [d for d in capture.diagnostics if d.code == "bad-record"]
+    assert len(listed) == 6  # five kept, then one that counts the other seven
+    summary = listed[-1]
+    assert summary.line is None and summary.severity == "error"
+    assert summary.message.startswith("7 more bad-record errors not listed")

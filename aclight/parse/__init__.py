@@ -31,12 +31,10 @@ class FrameStream:
         self.parser = CaptureParser(source, on_error=on_error, bulk=bulk)
         self.parser.batch_hook = self._check_columns
         self.decoder = Decoder()
-        self.classified: list[Diagnostic] = []
 
     @property
     def diagnostics(self) -> list[Diagnostic]:
-        merged = self.parser.diagnostics + self.classified
-        return sorted(merged, key=lambda d: (d.line is None, d.line or 0))
+        return sorted(self.parser.diagnostics, key=lambda d: (d.line is None, d.line or 0))
 
     @property
     def encoding(self) -> str:
@@ -58,8 +56,8 @@ class FrameStream:
             world = frame.world
             if world is not None:
                 for light in world.fallback:
-                    self.classified.extend(check_d3d(light))
-            self.classified.extend(check_hardware_slots(frame.hardware_slots))
+                    self._keep(check_d3d(light))
+            self._keep(check_hardware_slots(frame.hardware_slots))
         return frames
 
     def _check_columns(self, columns: dict) -> None:
@@ -68,7 +66,11 @@ class FrameStream:
             if cols.list_name == "static":
                 cols = cols.take(np.flatnonzero(cols.d3d_configured()))
             if len(cols):
-                self.classified.extend(check_d3d_state(_d3d_state(cols)))
+                self._keep(check_d3d_state(_d3d_state(cols)))
+
+    def _keep(self, diagnostics: list[Diagnostic]) -> None:
+        for d in diagnostics:
+            self.parser.keep(d)
 
     def feed_data(self, data: bytes) -> list[FrameData]:
         """Decoded frames completed by these bytes (for following a growing log)."""
@@ -81,7 +83,9 @@ class FrameStream:
     def finish_data(self) -> list[FrameData]:
         text = self.decoder.feed(b"", final=True)
         frames = self.parser.feed(text)
-        return self._checked(frames + self.parser.close(self.decoder.partial))
+        frames = self._checked(frames + self.parser.close(self.decoder.partial))
+        self.parser.list_unlisted()  # what the last frames' checks counted
+        return frames
 
     def feed(self, data: bytes) -> list[Frame]:
         return [to_model(f) for f in self.feed_data(data)]

@@ -56,6 +56,8 @@ _OTHER_DISPLAY = frozenset("db dc dw da du dD dy dyb dyd dpa dpu".split())
 _DT_OPTIONS_WITH_ARG = frozenset({"-n", "-s", "-l"})
 _RECORD_FIELDS = {"cell": 10, "vtx": 9, "tri": 5, "hwslot": 2, "begin": 1, "end": 1}
 MAX_BINARY_REPORTS = 20
+MAX_DIAGNOSTICS = 10_000
+"""Diagnostics listed per capture; the rest are counted by kind (see CaptureParser.keep)."""
 
 
 @dataclass
@@ -141,13 +143,23 @@ class CaptureParser:
         self._dt: DtDump | None = None
         self._memory: str | None = None
         self._bulk = BulkReader(enabled=bulk)
+        self._unlisted: dict[tuple[str, str], int] = {}
         self._binary_lines = 0
 
     # -- reporting -----------------------------------------------------------------------
     def report(self, diagnostic: Diagnostic) -> None:
-        self.diagnostics.append(diagnostic)
+        self.keep(diagnostic)
         if self.on_error == "raise" and diagnostic.severity == "error":
             raise CaptureError(self.source, diagnostic.line, diagnostic.message)
+
+    def keep(self, diagnostic: Diagnostic) -> None:
+        """Keep a diagnostic; past MAX_DIAGNOSTICS only count it, by severity and code, so
+        a damaged gigabyte costs no more memory than a clean one."""
+        if len(self.diagnostics) < MAX_DIAGNOSTICS:
+            self.diagnostics.append(diagnostic)
+        else:
+            key = (diagnostic.severity, diagnostic.code)
+            self._unlisted[key] = self._unlisted.get(key, 0) + 1
 
     def _say(self, line, severity, code, message, light=None) -> None:
         self.report(
@@ -215,7 +227,19 @@ class CaptureParser:
             more = self._binary_lines - MAX_BINARY_REPORTS
             self._say(None, "warning", "binary", f"{more} more lines of binary data not listed")
         self._boundary(None, self.lines + 1)
-        return self._take_decoded()
+        frames = self._take_decoded()
+        self.list_unlisted()
+        return frames
+
+    def list_unlisted(self) -> None:
+        """One diagnostic for each kind of those counted past MAX_DIAGNOSTICS."""
+        for (severity, code), count in sorted(self._unlisted.items()):
+            self.diagnostics.append(Diagnostic.model_construct(
+                line=None, severity=severity, code=code, light=None,
+                message=f"{count:,} more {code} {severity}s not listed (the first"
+                        f" {MAX_DIAGNOSTICS:,} diagnostics of the capture are)",
+            ))
+        self._unlisted = {}
 
     def _decode_ready(self) -> list[FrameData]:
         """Decode every hit finished so far, all in one batch."""
