@@ -105,6 +105,9 @@ class DtDump:
     stack: list[tuple[int, str]] = field(default_factory=list)
     started: bool = False
     reported: bool = False
+    next_dump: Callable[[int], DtDump] | None = None
+    """The dump that follows this one when its members start over without a command line
+    in between (the next `dt` of the same command line, if any)."""
 
     # -- the bulk path ------------------------------------------------------------------
     def feed_block(
@@ -116,39 +119,65 @@ class DtDump:
         bulk: BulkReader,
         start: int,
         lines: int | None = None,
-    ) -> None:
+    ) -> DtDump:
         """A run of member lines (at offset `start` of the chunk `bulk` is reading): left to
         the bulk reader when it starts a dump and has a shape seen before; line by line,
-        after the blocks held so far, otherwise."""
+        after the blocks held so far, otherwise. Returns the dump the block ended in."""
         if self.listing:
-            return
+            return self
         if not self.stack and bulk.defer(self, block, start, first_line, image, report, lines):
-            return
+            return self
         bulk.flush()  # a dump that goes on: its earlier blocks first, in order
-        self.feed_lines(block, first_line, image, report)
+        return self.feed_lines(block, first_line, image, report)
 
-    def feed_lines(self, block: str, first_line: int, image: MemoryImage, report) -> None:
+    def feed_lines(self, block: str, first_line: int, image: MemoryImage, report) -> DtDump:
+        """Every member line of `block`; returns the dump the last line belonged to."""
+        dump = self
         for i, text in enumerate(block.split("\n")):
             if text.strip():
-                self.feed_line(text, first_line + i, image, report)
+                dump = dump.feed_line(text, first_line + i, image, report)
+        return dump
 
     # -- the careful path ----------------------------------------------------------------
     def feed_line(
         self, text: str, line: int, image: MemoryImage, report: Callable[[Diagnostic], None]
-    ) -> None:
+    ) -> DtDump:
+        """One member line; returns the dump it belongs to (a new one when the struct's
+        first member comes again: a second dump that lost its command line)."""
         if self.listing:
-            return
+            return self
         m = FIELD.match(text.rstrip("\r"))
         if not m:
             if "+0x" in text:
                 msg = f"malformed dt line {excerpt(text.strip(), 80)}"
                 report(_diag(line, "error", "malformed", msg))
-            return
+            return self
         indent, name, value = len(m.group(1)), m.group(3), m.group(4)
         while self.stack and self.stack[-1][0] >= indent:
             self.stack.pop()
-        if not self.stack and self.started and self.struct is not None and self.base is None:
-            pass
+        if not self.stack and self.started and self.struct is not None and name == _first_name(self.struct):
+            return self._next(line, report).feed_line(text, line, image, report)
+        self._member(indent, name, value, line, image, report)
+        return self
+
+    def _next(self, line: int, report) -> DtDump:
+        """The dump whose members start at `line`, where this dump's start over."""
+        following = self.next_dump(line) if self.next_dump is not None else None
+        if following is not None and following.struct is not None:
+            following.next_dump = self.next_dump
+            return following
+        if self.struct in _SINGLETON_ADDRESS:  # the same memory again: one dump, not two
+            return DtDump(struct=self.struct, base=_SINGLETON_ADDRESS[self.struct], line=line,
+                          next_dump=self.next_dump)
+        msg = (
+            f"a second {self.struct} dump starts here with no dt command before it: its"
+            " address is unknown, so its values are not used (nor written over the first)"
+        )
+        report(_diag(line, "warning", "no-address", msg))
+        return DtDump(struct=self.struct, base=None, line=line, reported=True,
+                      next_dump=self.next_dump)
+
+    def _member(self, indent: int, name: str, value, line: int, image: MemoryImage, report) -> None:
         if not self.stack and self.struct is None:
             self.struct = _FIRST_MEMBER.get(name)
             if self.struct is None and not self.reported:

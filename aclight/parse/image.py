@@ -21,10 +21,11 @@ from .values import RANGE_NOTES, int_from_float_text
 from ..classify import path_for
 from ..schemas import LIGHT_TYPES, D3DLight, Diagnostic, Light, LightRef, build
 
-NONE, EXACT, PRINTED, UNREADABLE, GARBAGE, FLOAT_TEXT, OUT_OF_RANGE = 0, 1, 2, 3, 4, 5, 6
+NONE, EXACT, PRINTED, UNREADABLE, GARBAGE, FLOAT_TEXT, OUT_OF_RANGE, DAMAGED = range(8)
 """What is known of one dword: nothing, its bits, a number `dt` printed for its field, that
 it could not be read, text that is no number, a float `df` printed whatever the field, a
-number no dword of its kind can hold (1e308 as a float32, 0n99999999999 as an i32)."""
+number no dword of its kind can hold (1e308 as a float32, 0n99999999999 as an i32), that
+the row or record that held it was damaged (a value too many, a dword cut in two)."""
 
 WORDS = layouts.WORLD_LIGHTS_SIZE // 4
 _STATIC0 = (layouts.STATIC_BASE - layouts.WORLD_LIGHTS_ADDRESS) // 4
@@ -203,12 +204,16 @@ class MemoryImage:
             self.printed_text[index] = text
         self.touched = True
 
-    def put_unreadable(self, index: int, line: int) -> None:
+    def put_unreadable(self, index: int, line: int, state: int = UNREADABLE) -> None:
         if 0 <= index < WORDS:
             self._arrays()
-            self.state[index] = UNREADABLE
+            self.state[index] = state
             self.line[index] = line
             self.touched = True
+
+    def put_damaged(self, index: int, line: int) -> None:
+        """A word whose row or record was damaged: its value cannot be placed."""
+        self.put_unreadable(index, line, DAMAGED)
 
     def put_garbage(self, index: int, text: str, line: int) -> None:
         if 0 <= index < WORDS:
@@ -330,6 +335,9 @@ class _Reader:
         if s == UNREADABLE:
             self.found.append(("unreadable", what, line, ""))
             return None
+        if s == DAMAGED:
+            self.found.append(("damaged", what, line, ""))
+            return None
         if s == GARBAGE:
             text = img.garbage[index]
             self.found.append(("not-a-number", what, line, excerpt(text) if text else ""))
@@ -368,6 +376,7 @@ class _Reader:
         found, self.found = self.found, []
         for code, severity, verb in (
             ("unreadable", "error", "memory unreadable (????????): missing, not zero"),
+            ("damaged", "error", "its row or record was damaged (see that line): missing, not zero"),
             ("not-a-number", "error", "not a number"),
             ("lossy", "warning", "only a lossy df float was dumped: the integer is uncertain"),
             ("out-of-range", "error", "out of range for its type, read as missing"),

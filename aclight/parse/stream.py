@@ -142,6 +142,7 @@ class CaptureParser:
         self._pending: list[str] = []
         self._dt: DtDump | None = None
         self._memory: str | None = None
+        self._columns: int | None = None
         self._bulk = BulkReader(enabled=bulk)
         self._unlisted: dict[tuple[str, str], int] = {}
         self._binary_lines = 0
@@ -201,7 +202,7 @@ class CaptureParser:
                 if self._dt is None:
                     self._dt = self._dump_from_queue(line + 1)
                 lines = block.count("\n")
-                self._dt.feed_block(
+                self._dt = self._dt.feed_block(
                     block, line + 1, self._frame.image, self.report, self._bulk, m.start(1), lines
                 )
                 line += lines
@@ -269,6 +270,9 @@ class CaptureParser:
         if text.startswith("ACL1"):
             self._record(text, line)
             return
+        if text.startswith("aclight-warning"):  # a script telling the user what it cut short
+            self._say(line, "warning", "script-warning", cut(text.removeprefix("aclight-warning").strip(), 80))
+            return
         m = _ROW.match(text)
         if m:
             self._row(m.group(1), m.group(2), line)
@@ -310,7 +314,7 @@ class CaptureParser:
         else:
             self._last_command = text
         self._dt = None
-        resumes, dumps, self._memory = _analyse_command(text)
+        resumes, dumps, self._memory, self._columns = _analyse_command(text)
         if resumes:
             self._boundary(None, line)
         self._pending = list(dumps)
@@ -322,6 +326,7 @@ class CaptureParser:
             return DtDump(struct=None, base=None, line=line)
         command = self._pending.pop(0)
         dump = _dt_command(command, line, self._say)
+        dump.next_dump = self._dump_from_queue  # "dt a; dt b": b's members follow a's
         return dump
 
     # -- memory rows ---------------------------------------------------------------------
@@ -340,6 +345,20 @@ class CaptureParser:
             return
         image = self._frame.image
         unit = 8 if kind == "qword" else 4
+        per_row = (self._columns if self._memory else None) or ROW_VALUES[kind]
+        if len(tokens) > per_row:
+            # a token split in two (a form feed, a stray space) or one too many: where each
+            # value belongs is lost, so the row's own words are read as unreadable and
+            # nothing is written past them (into the next field or light)
+            words = per_row * unit // 4
+            first = (address - layouts.WORLD_LIGHTS_ADDRESS) // 4
+            for index in range(first, first + words):
+                image.put_damaged(index, line)
+            where = _light_label(address)
+            msg = (f"{kind} row at {address:08x}{where} has {len(tokens)} values where its"
+                   f" command prints {per_row} a row: its values cannot be placed, so none is used")
+            self._say(line, "error", "bad-row", msg, _light_ref(address))
+            return
         for i, token in enumerate(tokens):
             at = address + unit * i
             index = (at - layouts.WORLD_LIGHTS_ADDRESS) // 4
@@ -459,15 +478,40 @@ class CaptureParser:
         address = int(parts[2], 16)
         self._bulk.flush()
         image = self._frame.image
-        for i, token in enumerate(parts[3:]):
-            at = address + 4 * i
-            index = (at - layouts.WORLD_LIGHTS_ADDRESS) // 4
+        tokens = parts[3:]
+        first = (address - layouts.WORLD_LIGHTS_ADDRESS) // 4
+        slot_end = _slot_end(address)
+        cut = next((i for i, t in enumerate(tokens) if len(t) != 8 and set(t) != {"?"}), None)
+        if cut is None and slot_end is not None and address + 4 * len(tokens) > slot_end:
+            # the scripts print a slot a record: a record running into the next slot has a
+            # dword too many, and which one is not known, so none of them is used
+            for index in range(first, first + (slot_end - address) // 4):
+                image.put_damaged(index, line)
+            msg = (f"ACL1 mem record at {address:08x}{_light_label(address)} has {len(tokens)}"
+                   f" dwords and runs {address + 4 * len(tokens) - slot_end} bytes into the next"
+                   " slot: its values cannot be placed, so none is used")
+            self._say(line, "error", "bad-record", msg, _light_ref(address))
+            return
+        for i, token in enumerate(tokens[:cut]):
+            index = first + i
             if _HEX8.match(token):
-                image.put_bits(at, np.array([int(token, 16)], np.uint32), line)
+                image.put_bits(address + 4 * i, np.array([int(token, 16)], np.uint32), line)
             elif set(token) == {"?"}:
                 image.put_unreadable(index, line)
             else:
                 image.put_garbage(index, token, line)
+        if cut is not None:
+            # a dword cut in two (or two run together): what comes before it stands; the
+            # rest of the record, up to the end of its slot, cannot be placed
+            end = first + len(tokens)
+            if slot_end is not None:
+                end = min(end, (slot_end - layouts.WORLD_LIGHTS_ADDRESS) // 4)
+            for index in range(first + cut, end):
+                image.put_damaged(index, line)
+            msg = (f"ACL1 mem record at {address:08x}{_light_label(address)}: dword {cut}"
+                   f" {excerpt(tokens[cut])} is not eight hex digits, so the dwords from it on"
+                   " cannot be placed and are not used")
+            self._say(line, "error", "bad-record", msg, _light_ref(address + 4 * cut))
 
     def _rec_cell(self, v: list[int], line: int) -> None:
         cell_id, nvert, ntri = v[0], v[1], v[2]
@@ -632,6 +676,8 @@ def _decode_mem_records(block: str):
     if len(decoded) != 4 * len(at):
         return None
     words = np.frombuffer(decoded, ">u4").astype(np.uint32)
+    if _crosses_a_slot(words[first].astype(np.int64), counts):
+        return None  # the record-by-record path says which
     is_data = np.ones(len(words), bool)
     is_data[first] = False
     return (len(starts), other, other_texts, words[first].astype(np.int64), counts.astype(np.int64),
@@ -655,6 +701,37 @@ def _long_lines(text: str):
         pos = end + 1
 
 
+def _crosses_a_slot(addresses: np.ndarray, counts: np.ndarray) -> bool:
+    """Whether any record runs from inside a RenderLight slot into the next one."""
+    for base, capacity in ((layouts.STATIC_BASE, layouts.STATIC_CAPACITY),
+                           (layouts.DYNAMIC_BASE, layouts.DYNAMIC_CAPACITY)):
+        rel = addresses - base
+        inside = (rel >= 0) & (rel < capacity * layouts.RENDER_LIGHT_SIZE)
+        end = rel + 4 * counts
+        limit = (rel // layouts.RENDER_LIGHT_SIZE + 1) * layouts.RENDER_LIGHT_SIZE
+        if (inside & (end > limit)).any():
+            return True
+    return False
+
+
+def _slot_end(address: int) -> int | None:
+    """The end of the RenderLight slot `address` lies in, or None outside the slots."""
+    where = layouts.light_slot(address)
+    if where is None:
+        return None
+    return address - where[2] + layouts.RENDER_LIGHT_SIZE
+
+
+def _light_ref(address: int) -> LightRef | None:
+    where = layouts.light_slot(address)
+    return None if where is None else LightRef.model_construct(list=where[0], index=where[1])
+
+
+def _light_label(address: int) -> str:
+    where = layouts.light_slot(address)
+    return "" if where is None else f" ({where[0]} light {where[1]})"
+
+
 def _ranges(indices: np.ndarray) -> str:
     shown = ", ".join(str(int(i)) for i in indices[:8])
     return shown + (f" and {len(indices) - 8} more" if len(indices) > 8 else "")
@@ -669,19 +746,35 @@ def _guess_row(tokens: list[str]) -> str:
 
 
 @lru_cache(maxsize=4096)
-def _analyse_command(text: str) -> tuple[bool, tuple[str, ...], str | None]:
-    """(resumes the client, its dt commands, the memory display it makes) of a command
-    line; sessions repeat the same few commands, so the answer is cached."""
+def _analyse_command(text: str) -> tuple[bool, tuple[str, ...], str | None, int | None]:
+    """(resumes the client, its dt commands, the memory display it makes, the values a
+    row of that display holds when `/c` says) of a command line; sessions repeat the same
+    few commands, so the answer is cached."""
     commands = _split_commands(text)
     names = [c.split(None, 1)[0].lower().split("/", 1)[0] for c in commands]
-    memory = None
-    for name in names:
+    memory, columns = None, None
+    for command, name in zip(commands, names):
         if name in _MEMORY_COMMANDS:
-            memory = _MEMORY_COMMANDS[name]
+            memory, columns = _MEMORY_COMMANDS[name], _columns_option(command)
         elif name in _OTHER_DISPLAY:
-            memory = "other"
+            memory, columns = "other", None
     dumps = tuple(c for c, name in zip(commands, names) if name == "dt")
-    return bool(names) and names[0] in _RESUME, dumps, memory
+    return bool(names) and names[0] in _RESUME, dumps, memory, columns
+
+
+def _columns_option(command: str) -> int | None:
+    """N of a display command's `/cN` or `/c N` (in cdb's default radix, 16)."""
+    args = command.split()[1:]
+    for k, arg in enumerate(args):
+        if arg.lower().startswith("/c"):
+            value = arg[2:] or (args[k + 1] if k + 1 < len(args) else "")
+            number = expr.evaluate(value) if value else None
+            return number if number and number <= 256 else None
+    return None
+
+
+ROW_VALUES = {"dword": 4, "float": 4, "qword": 2, "symbols": 1}
+"""The values a row of each display holds when no `/c` says otherwise (a 32-bit client)."""
 
 
 def _split_commands(text: str) -> list[str]:
