@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .schemas import Diagnostic, Frame, HardwareSlot, Light, LightRef, build
+from .schemas import Diagnostic, HardwareSlot, Light, LightRef, build
 
 EXACT_RTOL = 2e-6
 """Relative tolerance for values from raw dwords: float32 products differ by an ulp or two."""
@@ -43,16 +43,6 @@ def classify_light(light: Light) -> tuple[Light, list[Diagnostic]]:
     path, reason = path_for(light.list)
     classified = build(Light, **(light.__dict__ | {"path": path, "path_reason": reason}))
     return classified, check_d3d(classified)
-
-
-def classify_frame(frame: Frame) -> tuple[Frame, list[Diagnostic]]:
-    lights, found = [], []
-    for light in frame.lights:
-        classified, diagnostics = classify_light(light)
-        lights.append(classified)
-        found.extend(diagnostics)
-    found.extend(check_hardware_slots(frame.hardware_slots))
-    return build(Frame, **(frame.__dict__ | {"lights": lights})), found
 
 
 def check_hardware_slots(slots: list[HardwareSlot]) -> list[Diagnostic]:
@@ -184,12 +174,3 @@ def check_d3d(light: Light) -> list[Diagnostic]:
 
 def _warn(line: int | None, message: str, ref: LightRef, code: str = "d3d-mismatch") -> Diagnostic:
     return Diagnostic(line=line or None, severity="warning", code=code, message=message, light=ref)
-
-
-def summary(frame: Frame) -> dict[str, int]:
-    """How many lights of each list went down each path."""
-    counts: dict[str, int] = {}
-    for light in frame.lights:
-        key = f"{light.list}->{light.path}"
-        counts[key] = counts.get(key, 0) + 1
-    return counts

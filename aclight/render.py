@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from aclight.engines import ENGINES
 from aclight.engines.acdream import find_viewer_light
 from aclight.engines.base import BAKE_RANGE_PER_FALLOFF, HARDWARE_RANGE_PER_FALLOFF, LIGHT_DIRECTIONAL
-from aclight.errors import AclightError
+from aclight.errors import ReportStageError, UsageError
 from aclight.evaluate import LUMINANCE_WEIGHTS, FrameEvaluation, Wall
 
 View = Literal["eye", "plan"]
@@ -103,12 +103,12 @@ MEANING = {
 """Panel titles: the engine's name and what it means, in a few words."""
 
 
-class RenderError(AclightError, ValueError):
+class RenderError(ReportStageError):
     """A picture that cannot be drawn or written (bad suffix, no viewer light for the eye
     view, an engine that was not evaluated, a file that cannot be written)."""
 
 
-class RenderChoiceError(RenderError):
+class RenderChoiceError(RenderError, UsageError):
     """A picture asked for in a way that cannot be drawn: a view, engine or file type the
     caller chose (a usage error, where RenderError itself is the input's)."""
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from aclight.engines import get_engine
 from aclight.engines.acdream import EMPTY, acdream_pool, light_name
-from aclight.errors import AclightError
+from aclight.errors import ImportStageError, UsageError
 from aclight.evaluate import CellEvaluation, FrameEvaluation, cell_brightness, cell_label
 from aclight.schemas import Cell, Diagnostic, Placement, Vertex
 
@@ -47,11 +47,11 @@ STRIDE_AFTER_FIXD = 47
 SPEC_KEYS = ("vsin", "lightset", "lights", "stride", "instance", "cell")
 
 
-class SpecError(AclightError, ValueError):
+class SpecError(ImportStageError, UsageError):
     """A ``renderdoc:`` specification that cannot be read, or names a cell the capture lacks."""
 
 
-class ExportMatchError(SpecError):
+class ExportMatchError(ImportStageError):
     """An export whose vertices cannot be laid onto one captured cell (the input's fault)."""
 
 

@@ -77,7 +77,7 @@ from typing import IO
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import LocatedError, input_error
+from ..errors import ImportStageError, LocatedError, input_error
 from ..schemas import Diagnostic
 
 __all__ = [
@@ -142,7 +142,7 @@ _MESH_HINT = "a CSV saved with Export to CSV from RenderDoc's Mesh Viewer"
 _BUFFER_HINT = "a file saved with Export to CSV or Export to Bytes from RenderDoc's buffer viewer"
 
 
-class RenderDocError(LocatedError, ValueError):
+class RenderDocError(LocatedError, ImportStageError):
     """An export that cannot be used: ``str()`` is one line, ``file:line: what was wrong``,
     and what would be valid."""
 
