@@ -33,13 +33,14 @@ number; a missing value (None) equals only a missing value. ``distance_sq``, ``a
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field
 
-from aclight.errors import AclightError
-from aclight.schemas import RGB, Capture, Frame, Light, LightList, LightType, Model, Vec3, latest_world_frame
+from aclight.errors import AclightError, UsageError
+from aclight.schemas import RGB, Capture, Frame, Light, LightList, LightType, Model, Vec3
 
 __all__ = [
     "COMPARED_FIELDS",
@@ -47,7 +48,9 @@ __all__ = [
     "FRAME_FIELDS",
     "POSITION_TOLERANCE_M",
     "DiffError",
-    "DiffSummary",
+    "DiffFrameError",
+    "FrameSelector",
+    "LightDiffSummary",
     "FieldChange",
     "LightChange",
     "LightDiff",
@@ -84,6 +87,10 @@ FRAME_FIELDS: tuple[str, ...] = (
 
 class DiffError(AclightError, ValueError):
     """Two captures that cannot be compared: no frame with lights, a frame out of range."""
+
+
+class DiffFrameError(DiffError, UsageError):
+    """A frame asked for by number that a capture does not have (a usage error)."""
 
 
 # ----------------------------------------------------------------------------- models
@@ -150,7 +157,7 @@ class LightChange(Model):
         return [f.name for f in self.fields]
 
 
-class DiffSummary(Model):
+class LightDiffSummary(Model):
     """Counts of a ``LightDiff``."""
 
     lights_a: int
@@ -183,14 +190,14 @@ class LightDiff(Model):
     unchanged: int = Field(description="lights in both, same slot, no field changed")
 
     @property
-    def summary(self) -> DiffSummary:
+    def summary(self) -> LightDiffSummary:
         fields = {
             name: n
             for name in COMPARED_FIELDS
             if (n := sum(1 for c in self.changed if c.field(name) is not None))
         }
         matched = len(self.changed) + self.unchanged
-        return DiffSummary(
+        return LightDiffSummary(
             lights_a=matched + len(self.removed),
             lights_b=matched + len(self.added),
             added=len(self.added),
@@ -431,22 +438,57 @@ def diff_lights(
 # ----------------------------------------------------------------------------- captures
 
 
-def select_frame(capture: Capture, index: int | None = None) -> Frame:
-    """Frame ``index`` of the capture (a position in ``capture.frames``; negative counts from
-    the end), or by default the last frame with lights whose world_lights header was dumped
+class FrameSelector:
+    """``select_frame`` one frame at a time, so a capture of any length is read in the memory
+    of a few frames: frame ``index`` (a position in the capture; negative counts from the
+    end), or by default the last frame with lights whose world_lights header was dumped
     (``num_static_lights`` known), else the last frame with lights."""
-    frames = capture.frames
-    if index is not None:
-        if not -len(frames) <= index < len(frames):
-            have = f"frames 0..{len(frames) - 1}" if frames else "no frames"
-            raise DiffError(f"{capture.source}: no frame {index} (the capture has {have})")
-        return frames[index]
-    chosen = latest_world_frame(frames)
-    if chosen is None:
-        raise DiffError(
-            f"{capture.source}: no frame holds a light ({len(frames)} frames): nothing to compare"
-        )
-    return chosen
+
+    def __init__(self, source: str, index: int | None = None) -> None:
+        self.source = source
+        self.index = index
+        self.frames = 0
+        self._chosen: Frame | None = None
+        self._world: Frame | None = None
+        self._lit: Frame | None = None
+        self._tail: deque[Frame] = deque(maxlen=-index if index is not None and index < 0 else 1)
+
+    def add(self, frame: Frame) -> None:
+        if self.index is None:
+            if frame.lights:
+                self._lit = frame
+                if frame.num_static_lights is not None:
+                    self._world = frame
+        elif self.index >= 0:
+            if self.frames == self.index:
+                self._chosen = frame
+        else:
+            self._tail.append(frame)
+        self.frames += 1
+
+    def chosen(self) -> Frame:
+        if self.index is None:
+            chosen = self._world or self._lit
+            if chosen is None:
+                raise DiffError(
+                    f"{self.source}: no frame holds a light ({self.frames} frames): nothing to compare"
+                )
+            return chosen
+        frame = self._chosen
+        if self.index < 0 and len(self._tail) == -self.index:
+            frame = self._tail[0]
+        if frame is None:
+            have = f"frames 0..{self.frames - 1}" if self.frames else "no frames"
+            raise DiffFrameError(f"{self.source}: no frame {self.index} (the capture has {have})")
+        return frame
+
+
+def select_frame(capture: Capture, index: int | None = None) -> Frame:
+    """``FrameSelector`` over a capture already read whole."""
+    selector = FrameSelector(capture.source, index)
+    for frame in capture.frames:
+        selector.add(frame)
+    return selector.chosen()
 
 
 def diff_captures(

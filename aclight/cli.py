@@ -6,6 +6,7 @@ Exit codes: 0 fine; 1 findings (diagnostics under --strict, walls that differ in
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -17,8 +18,8 @@ import typer
 from rich.console import Console
 
 from . import __version__
-from .errors import AclightError, ChoiceError, InputError
-from .schemas import Capture, Diagnostic, slot_label
+from .errors import AclightError, ChoiceError, InputError, UsageError
+from .schemas import Capture, Diagnostic
 
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE, EXIT_INPUT = 0, 1, 2, 3
 
@@ -422,84 +423,41 @@ FrameOpt = Annotated[
 ]
 
 
-def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engines, options,
-                method: str = "exact", placement=None, lit_varying: str = "vLit"):
-    """Parse, assemble the scene, evaluate, compute retail's colours by ``method``: the one
-    pipeline eval, diff and explain share. An engine given as ``renderdoc:…`` is acdream's
-    own output (§10), joined to the cell it draws. Returns (capture, evaluation,
-    diagnostics, choice, imported): ``imported`` the (file, diagnostic) pairs about the
-    export's own files."""
-    from .auto import apply_method
-    from .evaluate import EvaluateError, FrameChoiceError, evaluate_frame, scene_frame
-    from .imports import acdream_output as ado
+@contextlib.contextmanager
+def _exit_codes():
+    """The project's errors as one line and an exit code, chosen by the error's class: a
+    ``UsageError`` (a frame, name or option the inputs do not have) 2, any other 3."""
+    from .pipeline import NothingToLight
 
-    capture = _load(capture_path)
-    specs = [e for e in engines if ado.is_spec(e)]
     try:
-        spec = ado.parse_spec(specs[0]) if specs else None
-    except ado.SpecError as exc:
-        raise fail(str(exc), EXIT_USAGE) from None
-    engines = [ado.NAME if ado.is_spec(e) else e for e in engines]
-    extra = []
-    imported_notes: tuple = ()
-    if scene is not None:
-        from .scene import load_scene
-
-        try:
-            extra = load_scene(scene)
-        except AclightError as exc:  # an unreadable file or an invalid scene, one line each
-            raise fail(str(exc), EXIT_INPUT) from None
-    try:
-        geometry_from_export = spec is not None and not extra and not any(f.cells for f in capture.frames)
-        if geometry_from_export and placement is None:
-            raise fail(f"{capture.source} holds no cell geometry: give --cell-origin x,y,z (and"
-                       " --cell-rotation w,x,y,z) to place the walls of the RenderDoc export", EXIT_USAGE)
-        exports = ado.read_exports(spec) if spec is not None else None
-        if geometry_from_export:
-            cell, imported_notes = ado.renderdoc_cell(spec, exports, *placement)
-            extra = [cell]
-        lit, notes = scene_frame(capture, frame, extra)
-        evaluation = evaluate_frame(lit, [e for e in engines if e != ado.NAME], options)
-        if spec is not None:
-            evaluation, joined = ado.attach_renderdoc(evaluation, spec, exports, lit_varying=lit_varying)
-            imported_notes = (*imported_notes, *joined)
-    except FrameChoiceError as exc:
-        raise fail(str(exc), EXIT_USAGE) from None
-    except (EvaluateError, InputError) as exc:
+        yield
+    except NothingToLight as exc:  # say what was skipped, then why nothing is left
+        _print_found(exc.source, exc.diagnostics)
         raise fail(str(exc), EXIT_INPUT) from None
-    except ado.rd.RenderDocError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
-    except ado.ExportMatchError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
-    except ado.SpecError as exc:  # a cell= the capture does not have
+    except UsageError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
-    except ChoiceError as exc:  # a --leak member this scene does not have
-        raise fail(str(exc), EXIT_USAGE) from None
-    diagnostics = list(capture.diagnostics) + list(notes) + list(evaluation.diagnostics)
-    if not any(c.geometry.walls for c in evaluation.cells):
-        _print_found(capture.source, diagnostics)
-        raise fail(f"{capture.source}: no cell with a wall to light ({len(evaluation.cells)} usable cells;"
-                   " bake_vertices.cdb needs $t13/$t14 for the triangles)", EXIT_INPUT)
-    evaluation, choice = apply_method(evaluation, method)  # only once there is a wall to show
-    return capture, evaluation, diagnostics, choice, list(imported_notes)
-
-
-def _method_doc(choice) -> dict:
-    return {"chosen": choice.method, "tolerance_steps": choice.tolerance, "reasons": list(choice.reasons)}
-
-
-def _print_choice(choice, explain: bool) -> None:
-    from . import report
-
-    out.print(report.method_note(choice, explain))
+    except AclightError as exc:
+        raise fail(str(exc), EXIT_INPUT) from None
 
 
 def _print_found(source: str, diagnostics) -> None:
     from . import report
 
-    shown = [d for d in diagnostics if d.severity != "info"]
-    for d in shown:
-        err.print(report.diagnostic_line(source, d), markup=False, soft_wrap=True)
+    for d in diagnostics:
+        if d.severity != "info":
+            err.print(report.diagnostic_line(source, d), markup=False, soft_wrap=True)
+
+
+def _finish_imported(imported) -> None:
+    """The export's own problems on stderr, with their files; exit 3 when any is an error
+    (what could be matched has been shown by then)."""
+    from . import report
+
+    for src, d in imported:
+        if d.severity != "info":
+            err.print(report.diagnostic_line(src, d), markup=False, soft_wrap=True)
+    if any(d.severity == "error" for _, d in imported):
+        raise fail("acdream's RenderDoc export could not all be used: see the errors above", EXIT_INPUT)
 
 
 @app.command("eval")
@@ -519,28 +477,16 @@ def eval_command(
     options=None,
 ) -> None:
     """Each wall's brightness under each engine, and the retail bake against the capture."""
-    from . import report
+    from . import pipeline, report
 
-    engines = engine or _engine_names()
-    capture, evaluation, diagnostics, choice, _ = _evaluation(capture_file, scene, frame, engines, options, method)
-    truths = evaluation.ground_truth() if "retail" in engines else ()
-    places = evaluation.places()
+    with _exit_codes():
+        result = pipeline.eval_capture(capture_file, engine or _engine_names(), options,
+                                       scene=scene, frame=frame, method=method)
     if as_json:
-        from .contracts import EvalDocument, MethodDoc, eval_wall
-
-        document = EvalDocument(
-            source=capture.source, frame=evaluation.frame.index, engines=engines,
-            method=MethodDoc(**_method_doc(choice)),
-            walls=[eval_wall(b, places[b.wall]) for name in engines for b in evaluation.brightness(name)],
-            ground_truth=list(truths), diagnostics=list(diagnostics),
-        )
-        _json_dump(document.model_dump_json(exclude_unset=True))
-    else:
-        out.print(report.eval_table(evaluation, engines, capture.source))
-        if truths:
-            out.print(report.ground_truth_table(truths))
-        _print_choice(choice, explain_method)
-        _print_found(capture.source, diagnostics)
+        _json_dump(result.document().model_dump_json(exclude_unset=True))
+        return
+    out.print(report.eval_view(result, explain_method))
+    _print_found(result.evaluated.source, result.evaluated.diagnostics)
 
 
 def _steps_tolerance(value: float) -> float:
@@ -603,100 +549,40 @@ def diff(
     options=None,
 ) -> None:
     """Wall by wall, engine b against engine a; exit 1 when any wall differs."""
-    from . import report
-    from rich.text import Text
-
-    from .evaluate import CAUSES, compare, difference_causes, group_causes
-    from .report import STEP
+    from . import pipeline, report
 
     if len(captures) == 2:
-        _diff_captures(captures[0], captures[1], frame, as_json)
+        with _exit_codes():
+            pair = pipeline.diff_two_captures(captures[0], captures[1], frame)
+        if as_json:
+            _json_dump(pair.document().model_dump_json())
+        else:
+            out.print(report.capture_diff_view(pair.diff))
+        if not pair.identical:
+            raise typer.Exit(EXIT_FINDINGS)
         return
     if len(captures) != 1:
         raise fail("diff takes one capture (engines) or two (their lights)", EXIT_USAGE)
-    placement = _placement(cell_origin, cell_rotation)
-    capture, evaluation, diagnostics, choice, imported_notes = _evaluation(
-        captures[0], scene, frame, [a, b], options, method, placement, lit_varying)
-    if b.startswith("renderdoc:"):
-        b = "renderdoc"
-    ba, bb = evaluation.brightness(a), evaluation.brightness(b)
-    comparisons = compare(ba, bb, tolerance=tolerance * STEP)
-    by_a, by_b = {x.wall: x for x in ba}, {x.wall: x for x in bb}
-    causes = {
-        c.wall: difference_causes(evaluation, c.wall, a, b, c)
-        for c in comparisons
-        if c.verdict != "matches"
-    }
-    groups = group_causes(causes)
-    places = evaluation.places()
-    differ = [c for c in comparisons if c.verdict not in ("matches", "undetermined")]
-    undetermined = [c for c in comparisons if c.verdict == "undetermined"]
-    leak = [d.message for d in evaluation.diagnostics if d.code == "d2-leaked-set"]
+    with _exit_codes():
+        result = pipeline.diff_capture(
+            captures[0], a, b, options, tolerance_steps=tolerance, scene=scene, frame=frame, method=method,
+            placement=_placement(cell_origin, cell_rotation), lit_varying=lit_varying)
+    evaluated = result.evaluated
     if as_json:
-        from .contracts import ByCause, DiffDocument, DiffSummary, MethodDoc, SourcedDiagnostic, diff_wall
-
-        document = DiffDocument(
-            source=capture.source, frame=evaluation.frame.index, a=a, b=b,
-            tolerance=tolerance * STEP, tolerance_steps=tolerance, method=MethodDoc(**_method_doc(choice)),
-            walls=[diff_wall(c, by_a[c.wall], by_b[c.wall], places[c.wall], causes.get(c.wall, ()))
-                   for c in comparisons],
-            summary=DiffSummary(
-                walls=len(comparisons), differ=len(differ), undetermined=len(undetermined),
-                by_cause=[ByCause(cause=code, walls=walls, what=CAUSES[code][0], fix=CAUSES[code][1])
-                          for code, walls in groups],
-            ),
-            leaked_set="; ".join(leak) or None,
-            diagnostics=[SourcedDiagnostic(**d.model_dump()) for d in diagnostics]
-            + [SourcedDiagnostic(**d.model_dump(), source=src) for src, d in imported_notes],
-        )
-        _json_dump(document.model_dump_json(exclude_unset=True))
+        _json_dump(result.document().model_dump_json(exclude_unset=True))
     else:
-        rows = [(c, by_a[c.wall], by_b[c.wall]) for c in comparisons]
-        out.print(Text(f"{b} against {a} — {capture.source} (tolerance {tolerance:g} step of Y and of"
-                       " each channel)", style="bold"))
-        out.print(report.diff_table(rows, a, b, places))
-        out.print(report.diff_legend(a, b, any(x.range is not None for x in (*ba, *bb))))
-        details = report.diff_details(rows, causes, places)
-        if details.plain:
-            out.print(details)
-        out.print(report.diff_changes(groups, CAUSES))
-        out.print(report.diff_summary(comparisons, a, b))
-        for line in leak:
-            out.print(report.note(line, style="yellow"))
-        for src, d in imported_notes:
-            if d.severity == "info":
-                out.print(report.note(f"{src}: {d.message}", style="cyan"))
-        _print_choice(choice, explain_method)
-        _print_found(capture.source, diagnostics)
+        out.print(report.diff_view(result, explain_method))
+        _print_found(evaluated.source, evaluated.diagnostics)
     if render_to is not None:
-        _write_picture(evaluation, [a, b], render_to, "plan", a)
-    _finish_imported(imported_notes)  # what could be matched was compared and shown
-    unreadable = evaluation.lights.skipped
+        _write_picture(evaluated.evaluation, [result.a, result.b], render_to, "plan", result.a)
+    _finish_imported(evaluated.imported)  # what could be matched was compared and shown
+    unreadable = evaluated.unreadable
     if unreadable and not allow_damaged:
         # a gate must not read a corrupt capture as a regression (or as a pass)
-        raise fail(f"{capture.source}: the capture is damaged: {len(unreadable)} light"
+        raise fail(f"{evaluated.source}: the capture is damaged: {len(unreadable)} light"
                    f"{'s' if len(unreadable) != 1 else ''} unreadable (first: {unreadable[0].message});"
                    " compare anyway with --allow-damaged", EXIT_INPUT)
-    if differ:
-        raise typer.Exit(EXIT_FINDINGS)
-
-
-def _diff_captures(path_a: str, path_b: str, frame: int | None, as_json: bool) -> None:
-    from . import report
-    from .capdiff import diff_captures
-
-    ca, cb = _load(path_a), _load(path_b)
-    try:
-        result = diff_captures(ca, cb, frame, frame)
-    except AclightError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
-    if as_json:
-        doc = result.model_dump(mode="json")
-        doc["summary"] = result.summary.model_dump(mode="json")
-        _json_dump(_dumps(doc))
-    else:
-        out.print(report.capture_diff_view(result))
-    if not result.identical:
+    if result.differ:
         raise typer.Exit(EXIT_FINDINGS)
 
 
@@ -716,48 +602,19 @@ def explain(
     options=None,
 ) -> None:
     """One wall's vertices: each light's capped term, the running sum, and where clamps cut."""
-    from . import report
-    from .evaluate import EvaluateError
+    from . import pipeline, report
 
-    capture, evaluation, diagnostics, _, imported_notes = _evaluation(
-        capture_file, scene, frame, [engine], options, "exact", _placement(cell_origin, cell_rotation), lit_varying)
-    if engine.startswith("renderdoc:"):
-        engine = "renderdoc"
-    try:
-        expl = evaluation.explain(wall, engine)
-    except (EvaluateError, ChoiceError) as exc:
-        raise fail(str(exc), EXIT_USAGE) from None
+    with _exit_codes():
+        result = pipeline.explain_capture(capture_file, wall, engine, options, scene=scene, frame=frame,
+                                          placement=_placement(cell_origin, cell_rotation),
+                                          lit_varying=lit_varying)
     if as_json:
-        _json_dump(expl.model_dump_json())
+        _json_dump(result.document().model_dump_json())
     else:
-        _print_explain(evaluation, expl)
-        _print_found(capture.source, diagnostics)
-    _finish_imported(imported_notes)
-
-
-def _finish_imported(imported_notes) -> None:
-    """The export's own problems on stderr, with their files; exit 3 when any is an error
-    (what could be matched has been shown by then)."""
-    from . import report
-
-    for src, d in imported_notes:
-        if d.severity != "info":
-            err.print(report.diagnostic_line(src, d), markup=False, soft_wrap=True)
-    if any(d.severity == "error" for _, d in imported_notes):
-        raise fail("acdream's RenderDoc export could not all be used: see the errors above", EXIT_INPUT)
-
-
-def _print_explain(evaluation, expl) -> None:
-    from . import report
-
-    def label(ref) -> str:
-        if ref is None:
-            return "?"
-        light = next((l for l in evaluation.frame.lights if (l.list, l.index) == (ref.list, ref.index)), None)
-        what = slot_label(ref.list, ref.index)
-        return what if light is None else f"{what} (F {light.falloff:g}, I {light.intensity:g})"
-
-    out.print(report.explain_view(expl, label, out.width))
+        out.print(report.explain_view(result.explanation, report.light_namer(result.evaluated.evaluation),
+                                      out.width))
+        _print_found(result.evaluated.source, result.evaluated.diagnostics)
+    _finish_imported(result.evaluated.imported)
 
 
 class View(str, enum.Enum):
@@ -768,14 +625,10 @@ class View(str, enum.Enum):
 
 
 def _write_picture(evaluation, engines, out_file: Path, view: str, reference: str) -> None:
-    from .render import RenderChoiceError, RenderError, render
+    from .render import render as draw
 
-    try:
-        info = render(evaluation, engines, out_file, view=view, reference=reference)
-    except RenderChoiceError as exc:
-        raise fail(str(exc), EXIT_USAGE) from None
-    except RenderError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
+    with _exit_codes():
+        info = draw(evaluation, engines, out_file, view=view, reference=reference)
     err.print(f"picture written to {info.path} ({info.view} view; panels: {'; '.join(info.panels)})",
               markup=False, soft_wrap=True)
     for n in info.notes:
@@ -799,9 +652,12 @@ def render(
     options=None,
 ) -> None:
     """A picture of the lit walls as each engine puts them on screen, and the ΔY map."""
+    from . import pipeline
+
     engines = ["retail", *[e for e in (engine or ["acdream-fixd"]) if e != "retail"]]
-    _, evaluation, diagnostics, _, _ = _evaluation(capture_file, scene, frame, engines, options, "exact")
-    _write_picture(evaluation, engines, out_file, view.value, "retail")
+    with _exit_codes():
+        evaluated = pipeline.evaluate_capture(capture_file, engines, options, scene=scene, frame=frame)
+    _write_picture(evaluated.evaluation, engines, out_file, view.value, "retail")
 
 
 @app.command()
@@ -818,8 +674,9 @@ def stability(
     as_json: Annotated[bool, typer.Option("--json", help="The map as JSON.")] = False,
 ) -> None:
     """Where each method breaks: method × condition → worst error in 8-bit steps."""
+    from . import report
     from .engines import Options
-    from .stability import stability_map, stability_table
+    from .stability import stability_map
 
     try:
         smap = stability_map(method, condition, Options(quantize=quantize))
@@ -828,7 +685,7 @@ def stability(
     if as_json:
         _json_dump(smap.model_dump_json())
         return
-    out.print(stability_table(smap))
+    out.print(report.stability_table(smap))
 
 
 @app.command()
@@ -848,11 +705,12 @@ def watch(
     """Follow a live log: the light table stays on screen, other hits update a status line."""
     from .bundled import resolve_capture
     from .live import follow
+    from .report.live import WatchScreen
 
     try:
-        result = follow(resolve_capture(log), out, interval=interval, wait=wait, timeout=timeout,
-                        on_frame=(lambda frame: _json_dump(frame.model_dump_json())) if as_json else None,
-                        show=not as_json)
+        result = follow(resolve_capture(log), None if as_json else WatchScreen(out), interval=interval, wait=wait,
+                        timeout=timeout,
+                        on_frame=(lambda frame: _json_dump(frame.model_dump_json())) if as_json else None)
     except InputError as exc:
         raise fail(str(exc), EXIT_INPUT) from None
     _print_diagnostics(result)
@@ -884,6 +742,7 @@ def capture(
 
     from . import capture as session
     from .live import follow
+    from .report.live import WatchScreen
     from .scripts import get_script
 
     try:
@@ -893,7 +752,8 @@ def capture(
 
     def following(log, alive, stop):
         ended: list[str] = []
-        capture = follow(log, out, interval=interval, wait=session.ATTACH_WAIT, alive=alive, stop=stop, ended=ended)
+        capture = follow(log, WatchScreen(out), interval=interval, wait=session.ATTACH_WAIT, alive=alive, stop=stop,
+                         ended=ended)
         return capture, (ended[0] if ended else "")
 
     def cdb_said(line: str) -> None:
@@ -1044,10 +904,11 @@ def bench_methods(
     peak = bench.evaluation_peak_mb("dungeon", seed) if "dungeon" in scenes else None
     checks = bench.target_checks(rows, ceiling, tolerance, peak)
     if chart is not None:
-        from .charts import write_charts
+        from .report.charts import write_charts
 
+        fronts = {s: bench.pareto_front([r for r in rows if r.scene == s]) for s in dict.fromkeys(r.scene for r in rows)}
         try:
-            write_charts(rows, chart)
+            write_charts(rows, chart, fronts)
         except InputError as exc:
             raise fail(str(exc), EXIT_INPUT) from None
     if as_json:

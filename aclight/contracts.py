@@ -1,5 +1,5 @@
-"""The JSON documents other tools read (`eval --json`, `diff --json`, `explain --json`), as
-models: the CLI builds them, their JSON Schemas are committed under schemas/ and a test
+"""The JSON documents other tools read (`parse --json`, `eval --json`, `diff --json` for one
+capture and for two, `explain --json`), as models: the CLI builds them, their JSON Schemas are committed under schemas/ and a test
 catches drift. Field names are a contract: add fields, never rename them.
 
 Floats that are NaN or infinite are written as the strings "NaN", "Infinity", "-Infinity".
@@ -9,10 +9,11 @@ appears only for an engine whose light set is a family).
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, RootModel
 
+from .capdiff import FieldChange, LightChange, LightDiff, LightDiffSummary
 from .evaluate import Cause, GroundTruth, WallBrightness, WallComparison, WallExplanation, WallPlace, WallRange
-from .schemas import RGB, Diagnostic, Model, Vec3
+from .schemas import RGB, Capture, Diagnostic, Model, Vec3
 
 
 class MethodDoc(Model):
@@ -174,5 +175,43 @@ class DiffDocument(Model):
 ExplainDocument = WallExplanation
 """`aclight explain --json`."""
 
-CONTRACTS: dict[str, type[Model]] = {"eval": EvalDocument, "diff": DiffDocument, "explain": ExplainDocument}
-"""Each document whose JSON Schema is committed under schemas/."""
+
+class CaptureList(Model):
+    """`aclight parse --json` of several files: one capture document each, in order."""
+
+    captures: list[Capture]
+
+
+class ParseDocument(RootModel[Capture | CaptureList]):
+    """`aclight parse --json`: one capture document (``Capture``) for one file, ``{"captures":
+    [...]}`` for several."""
+
+
+class CaptureDiffDocument(Model):
+    """`aclight diff A B --json` (two captures' lights): ``capdiff.LightDiff`` with its summary."""
+
+    a_source: str | None
+    b_source: str | None
+    a_frame: int = Field(description="Frame.index of the frame of a")
+    b_frame: int = Field(description="Frame.index of the frame of b")
+    position_tolerance: float = Field(description="m")
+    float_rel_tolerance: float
+    pair_static_by_slot: bool
+    frame_fields: list[FieldChange] = Field(description="world_lights header fields that differ")
+    added: list[LightChange] = Field(description="only in b, by list then slot")
+    removed: list[LightChange] = Field(description="only in a, by list then slot")
+    changed: list[LightChange] = Field(description="in both and different, by list then slot in b")
+    unchanged: int = Field(description="lights in both, same slot, no field changed")
+    summary: LightDiffSummary
+
+    @classmethod
+    def of(cls, diff: LightDiff) -> CaptureDiffDocument:
+        return cls(**{name: getattr(diff, name) for name in LightDiff.model_fields}, summary=diff.summary)
+
+
+CONTRACTS: dict[str, type[Model] | type[RootModel]] = {
+    "parse": ParseDocument, "eval": EvalDocument, "diff": DiffDocument, "explain": ExplainDocument,
+    "capture-diff": CaptureDiffDocument,
+}
+"""Each document whose JSON Schema is committed under schemas/ (``parse`` beside
+``capture``, the schema of one capture document, kept for the tools that read it)."""

@@ -16,7 +16,7 @@ Section numbers (§n) refer to ``docs/lighting-models.md``.
 from __future__ import annotations
 
 import math
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -37,9 +37,9 @@ from aclight.engines.base import (
     VertexArrays,
     quaternion_matrix,
 )
-from aclight.errors import AclightError
+from aclight.errors import AclightError, SceneStageError, UsageError
 from aclight.schemas import (
-    Capture, Cell, Diagnostic, Frame, Light, LightRef, Model, Placement, latest_world_frame, slot_label,
+    Capture, Cell, Diagnostic, Frame, Light, LightRef, Model, Placement, slot_label,
 )
 
 RGB = tuple[float, float, float]
@@ -80,12 +80,12 @@ LUMINANCE_WEIGHTS = (0.2126, 0.7152, 0.0722)
 """§8: Y = 0.2126 R + 0.7152 G + 0.0722 B."""
 
 
-class EvaluateError(AclightError, ValueError):
+class EvaluateError(SceneStageError):
     """A model or result that cannot be evaluated (bad triangle index, missing placement,
     unknown wall, an engine result that lacks what was asked)."""
 
 
-class FrameChoiceError(EvaluateError):
+class FrameChoiceError(EvaluateError, UsageError):
     """A frame asked for by number that the capture does not have (a usage error)."""
 
 
@@ -1094,42 +1094,10 @@ class FrameEvaluation:
         return tuple(ground_truth(c.cell, c._result("retail")) for c in self.cells)
 
 
-def attach_cells(frames: Sequence[Frame]) -> tuple[tuple[Frame, ...], tuple[Diagnostic, ...]]:
-    """Put each captured cell with the lights it was lit by.
-
-    A capture dumps `world_lights` at one breakpoint (`DrawEnvCell`) and each cell's vertex
-    buffer at another (`SetStaticLightingVertexColors`): separate frames. Each cell goes to
-    the latest earlier frame that holds lights; the result is those frames, each with the
-    cells attached to it (a frame's own cells kept first). A cell with no earlier lights
-    frame is reported and left out.
-    """
-    attached: dict[int, list[Cell]] = {}
-    owner: Frame | None = None
-    notes: list[Diagnostic] = []
-    order: list[Frame] = []
-    for frame in sorted(frames, key=lambda f: f.line):
-        if frame.lights:
-            owner = frame
-            attached[frame.index] = list(frame.cells)
-            order.append(frame)
-            continue
-        for cell in frame.cells:
-            if owner is None:
-                notes.append(Diagnostic(
-                    line=cell.line, severity="warning", code="cell-without-lights",
-                    message=f"cell 0x{cell.cell_id:08x} comes before any frame with lights: left out",
-                ))
-            else:
-                attached[owner.index].append(cell)
-    merged = tuple(f.model_copy(update={"cells": attached[f.index]}) for f in order)
-    return merged, tuple(notes)
-
-
 def evaluate_frame(
     frame: Frame, engines: Sequence[str] = tuple(ENGINES), options: Options = DEFAULT_OPTIONS
 ) -> FrameEvaluation:
     """Run ``engines`` on every cell of ``frame`` and take each wall's exact brightness.
-    (A capture whose cells and lights sit in different frames: ``attach_cells`` first.)
 
     Cells without a placement or with a bad triangle are skipped and reported; lights
     that cannot be used likewise (``light_arrays``). Vertex problems an engine flags (zero
@@ -1219,54 +1187,99 @@ def family_summary(members: Sequence[str]) -> list[str]:
     return named + ([f"{objects} × object"] if objects else [])
 
 
-def lights_frame(capture: Capture, index: int | None = None) -> Frame:
-    """The frame whose lights light the scene: frame `index`, or by default the last one
-    that dumped the whole world state (its light counts), else the last with lights."""
-    if index is not None:
-        frame = next((f for f in capture.frames if f.index == index), None)
+class SceneAssembler:
+    """What a scene needs from a capture, taken one frame at a time so that a log of any
+    size is read in the memory of a few frames: the frame whose lights light the scene
+    and the latest dump of each cell (a capture dumps the lights and each cell at
+    different breakpoints, so they sit in different frames).
+
+    The lights' frame is frame ``index`` (its ``Frame.index``; a negative one counts from
+    the end, -1 the last), or by default the last that dumped the whole world state (its
+    light counts), else the last with lights (``latest_world_frame``).
+    """
+
+    def __init__(self, source: str, index: int | None = None) -> None:
+        self.source = source
+        self.index = index
+        self.frames = 0
+        self.with_lights: list[int] = []
+        self.cells: dict[int, Cell] = {}
+        self._chosen: Frame | None = None
+        self._world: Frame | None = None
+        self._lit: Frame | None = None
+        # a negative index needs the last -index frames, and no more
+        self._tail: deque[Frame] = deque(maxlen=-index if index is not None and index < 0 else 1)
+
+    def add(self, frame: Frame) -> None:
+        self.frames += 1
+        if frame.lights:
+            self.with_lights.append(frame.index)
+            self._lit = frame
+            if frame.num_static_lights is not None:
+                self._world = frame
+        if self.index is not None:
+            if self.index >= 0 and frame.index == self.index:
+                self._chosen = frame
+            elif self.index < 0:
+                self._tail.append(frame)
+        for cell in frame.cells:
+            self.cells[cell.cell_id] = cell
+
+    def lights_frame(self) -> Frame:
+        """The frame whose lights light the scene (see the class notes)."""
+        if self.index is None:
+            chosen = self._world or self._lit
+            if chosen is None:
+                raise EvaluateError(f"{self.source}: no frame holds lights (dump world_lights first)")
+            return chosen
+        frame = self._chosen
+        if self.index < 0 and len(self._tail) == -self.index:
+            frame = self._tail[0]
         if frame is None:
-            raise FrameChoiceError(
-                f"{capture.source}: no frame {index} (frames 0 to {len(capture.frames) - 1})"
-            )
+            have = f"frames 0 to {self.frames - 1}, or -1 to -{self.frames}" if self.frames else "no frames"
+            raise FrameChoiceError(f"{self.source}: no frame {self.index} ({have})")
         if not frame.lights:
-            with_lights = [f.index for f in capture.frames if f.lights]
+            shown = ", ".join(map(str, self.with_lights[:12])) + (", ..." if len(self.with_lights) > 12 else "")
             raise EvaluateError(
-                f"{capture.source}: frame {index} holds no lights (frames with lights:"
-                f" {', '.join(map(str, with_lights)) or 'none'})"
+                f"{self.source}: frame {frame.index} holds no lights (frames with lights: {shown or 'none'})"
             )
         return frame
-    chosen = latest_world_frame(capture.frames)
-    if chosen is None:
-        raise EvaluateError(f"{capture.source}: no frame holds lights (dump world_lights first)")
-    return chosen
+
+    def scene(self, extra_cells: Sequence[Cell] = ()) -> tuple[Frame, tuple[Diagnostic, ...]]:
+        """The lights' frame with every captured cell and the hand-written ones (a cell the
+        capture also dumped is the capture's)."""
+        frame = self.lights_frame()
+        cells = dict(self.cells)
+        notes: list[Diagnostic] = []
+        for cell in extra_cells:
+            if cell.cell_id in cells:
+                notes.append(Diagnostic(
+                    line=None, severity="warning", code="scene-cell-captured",
+                    message=f"scene cell 0x{cell.cell_id:08x} was also captured; the capture's is used",
+                ))
+                continue
+            cells[cell.cell_id] = cell
+        if not cells:
+            raise EvaluateError(
+                f"{self.source}: no cells to light (capture them with bake_vertices.cdb, or give"
+                " a --scene file)"
+            )
+        return frame.model_copy(update={"cells": list(cells.values())}), tuple(notes)
 
 
-def scene_frame(
+def assemble_scene(
     capture: Capture, index: int | None = None, extra_cells: Sequence[Cell] = ()
 ) -> tuple[Frame, tuple[Diagnostic, ...]]:
-    """The lights of `lights_frame` with the scene's cells: every cell the capture dumped
-    (the latest dump of each cell id, whichever frame it sits in, since a capture dumps
-    the lights and each cell at different breakpoints) and the hand-written ones."""
-    frame = lights_frame(capture, index)
-    cells: dict[int, Cell] = {}
-    for f in sorted(capture.frames, key=lambda f: f.index):
-        for cell in f.cells:
-            cells[cell.cell_id] = cell
-    notes: list[Diagnostic] = []
-    for cell in extra_cells:
-        if cell.cell_id in cells:
-            notes.append(Diagnostic(
-                line=None, severity="warning", code="scene-cell-captured",
-                message=f"scene cell 0x{cell.cell_id:08x} was also captured; the capture's is used",
-            ))
-            continue
-        cells[cell.cell_id] = cell
-    if not cells:
-        raise EvaluateError(
-            f"{capture.source}: no cells to light (capture them with bake_vertices.cdb, or give"
-            " a --scene file)"
-        )
-    return frame.model_copy(update={"cells": list(cells.values())}), tuple(notes)
+    """``SceneAssembler`` over a capture already read whole."""
+    assembler = SceneAssembler(capture.source, index)
+    for frame in sorted(capture.frames, key=lambda f: f.index):
+        assembler.add(frame)
+    return assembler.scene(extra_cells)
+
+
+scene_frame = assemble_scene
+"""The old name of ``assemble_scene``, kept until its callers outside evaluate's owners
+(scenegen, the auto tests) have moved."""
 
 
 def _reaching(contributions: NDArray[np.float64], vertices: NDArray[np.int64]) -> set[int]:

@@ -3,9 +3,10 @@
 The log grows in bursts and can end in the middle of a line; the stream decoder keeps the
 unfinished line until its end arrives, so a half-written line is never parsed.
 
-The view keeps the newest world_lights dump on screen (other scripts' hits go to a status
-line), fits the terminal's height, waits for a log that does not exist yet, and starts
-again from the top when cdb restarts the log under the same name.
+Following keeps the newest world_lights dump for the screen (other scripts' hits go to a
+status line), waits for a log that does not exist yet, and starts again from the top when
+cdb restarts the log under the same name. What it has read goes to a screen as a
+``WatchStatus``; drawing it is the report layer's (``report.live``).
 """
 
 from __future__ import annotations
@@ -19,14 +20,8 @@ from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Protocol
 
-from rich.console import Console, ConsoleOptions, Group, RenderResult
-from rich.live import Live
-from rich.segment import Segment
-from rich.text import Text
-
-from . import report
 from .errors import InputError
 from .parse import FrameStream, capture_of
 from .schemas import Capture, Diagnostic, Frame
@@ -183,9 +178,12 @@ def _is_world(frame: Frame) -> bool:
     return bool(frame.lights) and frame.num_static_lights is not None
 
 
-# -- the view --------------------------------------------------------------------------------
+# -- what a screen shows ------------------------------------------------------------------
 @dataclass(frozen=True)
-class _Status:
+class WatchStatus:
+    """What following has read so far, for a screen to show (``report.live.WatchScreen``)."""
+
+
     source: str
     state: str = "following"
     shown: Frame | None = None  # the light table's frame
@@ -198,99 +196,23 @@ class _Status:
     wait: float = 0.0
 
 
-class _View:
-    """The watch screen, fitted to the console's height when it is drawn: the summary and
-    the status lines always, the light table whole if it fits, else compact (every
-    dynamic light and as many static ones as fit, in slot order)."""
+class Screen(Protocol):
+    """Where following shows what it has read: entered before the first status, left after
+    the last (``report.live.WatchScreen`` draws on a terminal)."""
 
-    def __init__(self, status: _Status) -> None:
-        self.status = status
-        self._drawn: dict[tuple, list[Segment]] = {}
+    def __enter__(self) -> object: ...
 
-    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
-        key = (options.max_width, options.size.height, console.is_terminal)
-        if key not in self._drawn:
-            items = self.items(console, options)
-            lines = console.render_lines(Group(*items), options.update(height=None), pad=False)
-            segments: list[Segment] = []
-            for line in lines:
-                segments += line
-                segments.append(Segment.line())
-            self._drawn[key] = segments
-        yield from self._drawn[key]
+    def __exit__(self, *exc: object) -> object: ...
 
-    def footer(self) -> list:
-        s = self.status
-        items: list = []
-        if s.last is not None and s.last is not s.shown:
-            items.append(report.hit_line(s.last))
-        if s.note:
-            items.append(Text(s.note, style="yellow"))
-        counts = f"{s.frames} frame{'' if s.frames == 1 else 's'}"
-        if s.earlier:
-            counts += f" ({s.earlier} before the log restarted)"
-        problems = f"{s.problems} problem{'' if s.problems == 1 else 's'}"
-        line = Text(f"{s.state} {s.source}: {counts}, {problems}", style="dim")
-        if s.state == "following":
-            line.append(" — Ctrl-C stops")
-        items.append(line)
-        return items
-
-    def items(self, console: Console, options: ConsoleOptions) -> list:
-        s = self.status
-        if s.waited is not None:
-            return [report.waiting_for_log(s.source, s.waited, s.wait)]
-        frame = s.shown
-        if frame is None:
-            return [Text("waiting for the first complete dump…", style="dim"), *self.footer()]
-        bottom = [report.frame_header(frame), report.path_summary(frame)]
-        extra = report.other_contents(frame)
-        if extra is not None:
-            bottom.append(extra)
-        bottom += self.footer()
-        full = [report.lights_table(frame, s.source), *bottom]
-        if not console.is_terminal:
-            return full  # no screen to fit: the whole table
-        measure = options.update(height=None)
-
-        def height(parts: list) -> int:
-            return len(console.render_lines(Group(*parts), measure, pad=False))
-
-        budget = max(1, options.size.height - 1)  # the line the cursor rests on
-        if height(full) <= budget:
-            return full
-        room = budget - height(bottom)
-        statics = [light for light in frame.lights if light.list == "static"]
-        others = [light for light in frame.lights if light.list != "static"]
-
-        def part(k: int) -> list:
-            hidden = statics[k:]
-            items: list = [report.lights_table_part(frame, statics[:k] + others, s.source)]
-            if hidden:
-                items.append(report.hidden_lights_note(hidden))
-            return items
-
-        every = part(len(statics))  # all of them, without the legend
-        if height(every) <= room:
-            return every + bottom
-        k = max(0, min(len(statics) - 1, room - height(part(0))))  # a row a light
-        while k > 0 and height(part(k)) > room:
-            k -= 1
-        chosen = part(k)
-        if height(chosen) > room:  # not even the dynamic lights: the title and a note
-            chosen = [
-                Text(report.frame_title(frame, s.source), style="bold"),
-                report.hidden_lights_note(frame.lights),
-            ]
-        return chosen + bottom
+    def update(self, status: WatchStatus, refresh: bool = True) -> None: ...
 
 
 # -- following -------------------------------------------------------------------------------
 class _Follower:
-    def __init__(self, source: str, on_frame: Callable[[Frame], None] | None, live: Live | None) -> None:
+    def __init__(self, source: str, on_frame: Callable[[Frame], None] | None, screen: Screen | None) -> None:
         self.source = source
         self.on_frame = on_frame
-        self.live = live
+        self.screen = screen
         self.stream = _new_stream(source)
         self.frames: list[Frame] = []  # of the log as it is now
         self.earlier = 0
@@ -301,8 +223,8 @@ class _Follower:
         self.state = "following"
         self.problems: int | None = None  # the capture's count, once it is made
 
-    def status(self, **changes) -> _Status:
-        return _Status(
+    def status(self, **changes) -> WatchStatus:
+        return WatchStatus(
             source=self.source, state=self.state, shown=self.shown, last=self.last,
             frames=self.earlier + len(self.frames), earlier=self.earlier,
             problems=len(self.stream.diagnostics) if self.problems is None else self.problems,
@@ -310,8 +232,8 @@ class _Follower:
         )
 
     def draw(self, refresh: bool = True, **changes) -> None:
-        if self.live is not None:
-            self.live.update(_View(self.status(**changes)), refresh=refresh)
+        if self.screen is not None:
+            self.screen.update(self.status(**changes), refresh=refresh)
 
     def show(self, frame: Frame) -> None:
         if _is_world(frame) or (frame.lights and (self.shown is None or not _is_world(self.shown))):
@@ -396,24 +318,24 @@ def _wait_for(path: Path, wait: float, alive: Callable[[], bool], tick: Callable
 
 def follow(
     log: str,
-    console: Console | None = None,
+    screen: Screen | None = None,
     interval: float = 0.2,
     wait: float = 30.0,
     timeout: float | None = None,
     alive: Callable[[], bool] | None = None,
     *,
     on_frame: Callable[[Frame], None] | None = None,
-    show: bool = True,
     stdin: BinaryIO | None = None,
     stop: Callable[[int], str | None] | None = None,
     ended: list[str] | None = None,
 ) -> Capture:
     """Read `log` as it grows until `quit:`, Ctrl-C, `timeout`, or `alive()` turning false.
 
+    `screen` is shown every change (a ``WatchStatus``); None shows nothing (for --json).
     `log` "-" reads standard input (or `stdin`) until its end. A missing log is waited for
     `wait` seconds (then InputError); a log truncated or replaced under the same name is
     read again from its start. `on_frame` gets each completed frame once, as it completes
-    (not a dump cut off at the end). `show` False draws nothing (for --json). `stop`,
+    (not a dump cut off at the end). `stop`,
     given the count of frames completed, returns a reason to stop or None; `ended`, when
     given, gets why following ended ("quit", "timeout", "writer gone", "end of input",
     "interrupt", or stop's reason).
@@ -423,15 +345,13 @@ def follow(
     """
     from_stdin = log == "-"
     source = "<stdin>" if from_stdin else str(Path(log))
-    first = _Status(source)
-    if not from_stdin and not Path(log).exists():
-        first = _Status(source, waited=0.0, wait=wait)
-    live = Live(_View(first), console=console, refresh_per_second=8) if show else None
-    follower = _Follower(source, on_frame, live)
+    waiting = not from_stdin and not Path(log).exists()
+    follower = _Follower(source, on_frame, screen)
     pipe: _Pipe | None = None
     file: _LogFile | None = None
     still = alive or (lambda: True)
-    with live if live is not None else nullcontext():
+    with screen if screen is not None else nullcontext():
+        follower.draw(**({"waited": 0.0, "wait": wait} if waiting else {}))
         if from_stdin:
             pipe = _Pipe(stdin if stdin is not None else sys.stdin.buffer)
         else:

@@ -35,7 +35,7 @@ from aclight.engines.base import (
     quaternion_matrix,
 )
 from aclight.bundled import hall_capture
-from aclight.errors import AclightError, ChoiceError, InputError
+from aclight.errors import ChoiceError, EngineStageError, InputError
 
 ORANGE = (1.0, 0.588, 0.314)
 CREAM = (0.980, 0.843, 0.612)
@@ -56,7 +56,7 @@ AMBIENT = (0.2, 0.2, 0.2)
 HALL_CAPTURE = hall_capture()
 
 
-class SceneError(AclightError, ValueError):
+class SceneArraysError(EngineStageError):
     """Scene arrays that do not fit together (shapes, offsets, a triangle across cells)."""
 
 
@@ -111,16 +111,16 @@ class SceneArrays:
         def floats(name: str, cols: int) -> FloatArray:
             arr = np.array(getattr(self, name), dtype=np.float64, copy=True)
             if arr.ndim != 2 or arr.shape[1] != cols:
-                raise SceneError(f"SceneArrays.{name} must have shape (n, {cols}); got {arr.shape}")
+                raise SceneArraysError(f"SceneArrays.{name} must have shape (n, {cols}); got {arr.shape}")
             return arr
 
         def ints(name: str, ndim: int) -> IntArray:
             raw = np.asarray(getattr(self, name))
             if raw.size and not np.issubdtype(raw.dtype, np.integer):
-                raise SceneError(f"SceneArrays.{name} must hold integers; got dtype {raw.dtype}")
+                raise SceneArraysError(f"SceneArrays.{name} must hold integers; got dtype {raw.dtype}")
             arr = np.array(raw, dtype=np.int64, copy=True)
             if arr.ndim != ndim:
-                raise SceneError(f"SceneArrays.{name} must be {ndim}-D; got shape {arr.shape}")
+                raise SceneArraysError(f"SceneArrays.{name} must be {ndim}-D; got shape {arr.shape}")
             return arr
 
         pos, nrm = floats("positions", 3), floats("normals", 3)
@@ -130,37 +130,37 @@ class SceneArrays:
         cot = ints("cell_of_triangle", 1)
         v, c = pos.shape[0], ids.shape[0]
         if nrm.shape[0] != v or cov.shape[0] != v:
-            raise SceneError(f"SceneArrays: {v} positions but {nrm.shape[0]} normals and "
+            raise SceneArraysError(f"SceneArrays: {v} positions but {nrm.shape[0]} normals and "
                              f"{cov.shape[0]} cell_of_vertex entries")
         if org.shape[0] != c or rot.shape[0] != c or start.shape[0] != c + 1:
-            raise SceneError(f"SceneArrays: {c} cells need {c} origins, {c} rotations and {c + 1} "
+            raise SceneArraysError(f"SceneArrays: {c} cells need {c} origins, {c} rotations and {c + 1} "
                              f"vertex_start offsets; got {org.shape[0]}, {rot.shape[0]}, {start.shape[0]}")
         if start[0] != 0 or start[-1] != v or (np.diff(start) < 0).any():
-            raise SceneError(f"SceneArrays.vertex_start must rise from 0 to {v}; got "
+            raise SceneArraysError(f"SceneArrays.vertex_start must rise from 0 to {v}; got "
                              f"{start[:3].tolist()}...{start[-3:].tolist()}")
         if not np.array_equal(cov, np.repeat(np.arange(c), np.diff(start))):
-            raise SceneError("SceneArrays.cell_of_vertex disagrees with vertex_start "
+            raise SceneArraysError("SceneArrays.cell_of_vertex disagrees with vertex_start "
                              "(a cell's vertices must be contiguous, in cell order)")
         if cot.shape[0] != tri.shape[0]:
-            raise SceneError(f"SceneArrays: {tri.shape[0]} triangles but {cot.shape[0]} cell_of_triangle entries")
+            raise SceneArraysError(f"SceneArrays: {tri.shape[0]} triangles but {cot.shape[0]} cell_of_triangle entries")
         if cot.size:
             if (np.diff(cot) < 0).any() or cot[0] < 0 or cot[-1] >= c:
-                raise SceneError("SceneArrays.cell_of_triangle must be non-decreasing cell rows "
+                raise SceneArraysError("SceneArrays.cell_of_triangle must be non-decreasing cell rows "
                                  f"in 0..{c - 1} (a cell's triangles contiguous)")
             lo, hi = start[cot][:, None], start[cot + 1][:, None]
             bad = (tri < lo) | (tri >= hi)
             if bad.any():
                 row = int(np.flatnonzero(bad.any(axis=1))[0])
-                raise SceneError(f"SceneArrays.triangles[{row}] = {tri[row].tolist()} leaves its cell "
+                raise SceneArraysError(f"SceneArrays.triangles[{row}] = {tri[row].tolist()} leaves its cell "
                                  f"{int(cot[row])} (vertices {int(start[cot[row]])}..{int(start[cot[row] + 1]) - 1})")
         if not np.isfinite(org).all() or not np.isfinite(rot).all():
-            raise SceneError("SceneArrays: cell origins and rotations must be finite")
+            raise SceneArraysError("SceneArrays: cell origins and rotations must be finite")
         for name, arr in (("positions", pos), ("normals", nrm), ("origins", org), ("rotations", rot),
                           ("cell_of_vertex", cov), ("cell_ids", ids), ("vertex_start", start),
                           ("triangles", tri), ("cell_of_triangle", cot)):
             object.__setattr__(self, name, _frozen(arr))
         if not isinstance(self.lights, LightArrays) or not isinstance(self.env, Environment):
-            raise SceneError("SceneArrays.lights must be LightArrays and env an Environment")
+            raise SceneArraysError("SceneArrays.lights must be LightArrays and env an Environment")
 
     # -- sizes
 
@@ -223,7 +223,7 @@ class SceneArrays:
 
     def _row(self, c: int) -> int:
         if not (-self.n_cells <= c < self.n_cells):
-            raise SceneError(f"{self.name}: no cell row {c} (rows 0..{self.n_cells - 1})")
+            raise SceneArraysError(f"{self.name}: no cell row {c} (rows 0..{self.n_cells - 1})")
         return c % self.n_cells
 
 
@@ -377,7 +377,7 @@ def _lights(static_pos: FloatArray, static_col: FloatArray, static_fall: FloatAr
 def hall(seed: int = 0, *, path: str | Path | None = None) -> SceneArrays:
     """The bundled Holtburg meeting hall (§9: 38 static + 2 dynamic lights, 4 cells), read
     through the same path as ``aclight.evaluate.evaluate_frame``: ``read_capture``,
-    ``scene_frame``, ``light_arrays``, ``environment``, ``cell_arrays``. Cells without a
+    ``assemble_scene``, ``light_arrays``, ``environment``, ``cell_arrays``. Cells without a
     placement are left out (as ``evaluate_frame`` skips them). ``seed`` is unused: the
     capture is the capture."""
     from aclight import evaluate as ev
@@ -386,7 +386,7 @@ def hall(seed: int = 0, *, path: str | Path | None = None) -> SceneArrays:
     source = Path(path) if path is not None else HALL_CAPTURE
     if not source.is_file():
         raise InputError(f"{source}: the meeting-hall capture is not there (pass path=...)")
-    frame, _ = ev.scene_frame(read_capture(source))
+    frame, _ = ev.assemble_scene(read_capture(source))
     lights = ev.light_arrays(frame.lights).lights
     env, _ = ev.environment(frame)
     cells = [cell for cell in frame.cells if cell.placement is not None]
@@ -605,7 +605,7 @@ def generate(name: str, seed: int = 0, **sizes: Any) -> SceneArrays:
 __all__ = [
     "GENERATORS",
     "SceneArrays",
-    "SceneError",
+    "SceneArraysError",
     "assemble",
     "box_cell",
     "dungeon",

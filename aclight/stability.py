@@ -1,9 +1,9 @@
 """``aclight stability``: where each evaluation method breaks.
 
-    from aclight.stability import stability_map, stability_table
+    from aclight.stability import stability_map
     smap = stability_map()                 # every method (and ``auto``) × every condition
     smap.cell("float32", "d→0").steps      # worst error there, in 8-bit steps
-    table = stability_table(smap)          # a rich Table; the caller prints it
+    # aclight.report.stability_table(smap): the map as a rich Table
 
 Each entry of :data:`CONDITIONS` builds a small scene that puts one edge of the lighting
 model (§2-§4) under strain, together with the colours to compare against. For every
@@ -87,8 +87,6 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
-from rich.table import Table
-from rich.text import Text
 
 from aclight.auto import auto_color
 from aclight.engines.base import (
@@ -789,56 +787,6 @@ def stability_map(methods: Sequence[str] | None = None, conditions: Sequence[str
                         cells=tuple(by_key[(m, c)] for m in rows for c in cols))
 
 
-# ----------------------------------------------------------------------------- the table
-
-
-def cell_text(cell: StabilityCell) -> tuple[str, str]:
-    """(text, rich style) of a cell: green exactly 0, yellow ≤ 1 step, red > 1, magenta
-    non-finite / refused."""
-    if cell.status == "refused":
-        return "refused", "magenta"
-    if cell.status == "non-finite":
-        extra = "" if cell.steps is None else f" ({_number(cell.steps)})"
-        return f"non-finite ×{cell.nonfinite}{extra}", "magenta"
-    if cell.steps is None:
-        return "—", "dim"
-    style = "green" if cell.steps == 0 else "yellow" if cell.steps <= 1 else "red"
-    return _number(cell.steps), style
-
-
-def _number(x: float) -> str:
-    if x == 0:
-        return "0"
-    if x < 1e-3:
-        return f"{x:.1e}"
-    return f"{x:.3g}"
-
-
-def stability_table(smap: StabilityMap) -> Table:
-    """Conditions (rows) × methods (columns), each cell the worst error in 8-bit steps,
-    coloured; the caption explains the units and the references. Not printed."""
-    decimal = [c for c in smap.conditions if smap.references[c] == "decimal"]
-    caption = (
-        "Worst per-vertex, per-channel |method − reference| in 8-bit steps (1 step = 1/255 of a channel), "
-        "over vertices finite in both; bake " + ("quantised (trunc(255·E))" if smap.quantize else "unquantised")
-        + ". Reference: " + (f"50-digit decimal §2-§4 for {', '.join(decimal)}; " if decimal else "")
-        + "the exact method (float64) elsewhere. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
-        "(×vertices whose finiteness disagrees with the reference) or refused (an input aclight refuses)."
-    )
-    table = Table(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
-                  title_justify="left", header_style="bold")
-    # conditions down, methods across: seven short method names fit a terminal's width
-    table.add_column("condition (* decimal reference)", no_wrap=True)
-    for m in smap.methods:
-        table.add_column(m, justify="right", no_wrap=True)
-    for c in smap.conditions:
-        row = []
-        for m in smap.methods:
-            text, style = cell_text(smap.cell(m, c))
-            row.append(Text(text, style=style))
-        table.add_row(c + (" *" if smap.references[c] == "decimal" else ""), *row)
-    return table
-
 __all__ = [
     "AUTO",
     "CONDITIONS",
@@ -850,11 +798,9 @@ __all__ = [
     "StabilityError",
     "StabilityMap",
     "bake_point_decimal",
-    "cell_text",
     "decimal_reference",
     "evaluate_cell",
     "hardware_point_decimal",
     "method_names",
     "stability_map",
-    "stability_table",
 ]

@@ -16,7 +16,7 @@ from aclight import bench
 from aclight import scenegen as sg
 from aclight.auto import choose
 from aclight.bench import ErrorStats, MethodRow, fastest_within, pareto_front, plane_walls, target_checks, wall_means
-from aclight.charts import write_charts
+from aclight.report.charts import write_charts
 from aclight.cli import EXIT_OK, EXIT_USAGE, app
 from aclight.engines import LightArrays
 from aclight.errors import InputError

@@ -221,7 +221,7 @@ def test_an_internal_error_is_one_line_and_exit_4(monkeypatch, capsys):
     def broken(*a, **k):
         raise RuntimeError("a bug\\nacross lines")
 
-    monkeypatch.setattr(report, "diff_table", broken)
+    monkeypatch.setattr(report, "diff_view", broken)
     code, _, err = _main(monkeypatch, capsys, "diff", HALL)
     assert code == 4 and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1

@@ -19,8 +19,10 @@ from aclight.engines import EngineResult, VertexDiagnostics, get_engine
 from aclight.engines.base import Environment, LightArrays, Options, VertexArrays
 from aclight.evaluate import (
     EvaluateError,
+    FrameChoiceError,
     WallBrightness,
-    attach_cells,
+    SceneAssembler,
+    assemble_scene,
     cell_arrays,
     clipped_linear_mean,
     compare,
@@ -585,15 +587,36 @@ def test_zero_normal_vertex_leaves_acdream_walls_undefined_and_is_reported():
     assert any("acdream-fixd" in m and "1 vertices undefined" in m for m in notes)
 
 
-def test_attach_cells_puts_each_cell_with_the_latest_earlier_lights():
-    lights_a = Frame(index=1, line=10, trigger="DrawEnvCell", lights=[make_light()])
+def test_scene_assembler_takes_the_latest_dump_of_each_cell_and_the_chosen_lights():
+    lights_a = Frame(index=1, line=10, trigger="DrawEnvCell", lights=[make_light()], num_static_lights=1)
     lights_b = Frame(index=3, line=30, trigger="DrawEnvCell", lights=[make_light(index=1)])
-    early = Frame(index=0, line=5, trigger="SetStaticLightingVertexColors", cells=[box_cell(0x0100)])
-    c1 = Frame(index=2, line=20, trigger="SetStaticLightingVertexColors", cells=[box_cell(0x0101)])
-    c2 = Frame(index=4, line=40, trigger="SetStaticLightingVertexColors", cells=[box_cell(0x0102)])
-    merged, notes = attach_cells([c2, lights_b, c1, lights_a, early])
-    assert [(f.index, [c.cell_id for c in f.cells]) for f in merged] == [(1, [0x0101]), (3, [0x0102])]
-    assert [n.code for n in notes] == ["cell-without-lights"]
+    old = box_cell(0x0100)
+    new = old.model_copy(update={"line": 40})
+    frames = [
+        Frame(index=0, line=5, trigger="SetStaticLightingVertexColors", cells=[old]),
+        lights_a,
+        Frame(index=2, line=20, trigger="SetStaticLightingVertexColors", cells=[box_cell(0x0101)]),
+        lights_b,
+        Frame(index=4, line=40, trigger="SetStaticLightingVertexColors", cells=[new]),
+    ]
+
+    def assembled(index):
+        assembler = SceneAssembler("t.log", index)
+        for f in frames:
+            assembler.add(f)
+        return assembler.scene()
+
+    scene, notes = assembled(None)
+    # frame 1 is the last to carry the world's light counts, so it beats frame 3
+    assert scene.index == 1 and notes == ()
+    assert [(c.cell_id, c.line) for c in scene.cells] == [(0x0100, 40), (0x0101, 100)]
+    assert assembled(3)[0].index == 3 and assembled(-2)[0].index == 3
+    with pytest.raises(FrameChoiceError, match="no frame 5"):
+        assembled(5)
+    with pytest.raises(FrameChoiceError, match="no frame -6"):
+        assembled(-6)
+    with pytest.raises(EvaluateError, match="frame 4 holds no lights .frames with lights: 1, 3"):
+        assembled(-1)
 
 
 HALL = Path(__file__).resolve().parent.parent / "aclight" / "data" / "holtburg-meeting-hall.log"
@@ -605,8 +628,8 @@ def test_hall_retail_bake_matches_the_captured_bytes():
     # implementation of §2 (it does not import aclight): the retail engine must give every byte.
     from aclight.parse import read_capture
 
-    frames, _ = attach_cells(read_capture(HALL).frames)
-    truths = [g for f in frames for g in evaluate_frame(f, engines=["retail"]).ground_truth()]
+    scene, _ = assemble_scene(read_capture(HALL))
+    truths = evaluate_frame(scene, engines=["retail"]).ground_truth()
     assert len(truths) == 4
     for g in truths:
         assert g.channels_compared > 0 and g.fraction_equal == 1.0 and g.max_step_difference == 0

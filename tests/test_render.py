@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from aclight.errors import AclightError
-from aclight.evaluate import clipped_linear_mean, evaluate_frame, scene_frame
+from aclight.evaluate import assemble_scene, clipped_linear_mean, evaluate_frame
 from aclight.parse import read_capture
 from aclight.render import (
     RenderError,
@@ -35,13 +35,13 @@ TRIANGLE = np.array([[[10.0, 10.0], [390.0, 10.0], [10.0, 390.0]]])
 
 @pytest.fixture(scope="module")
 def hall():
-    frame, _ = scene_frame(read_capture(HALL))
+    frame, _ = assemble_scene(read_capture(HALL))
     return evaluate_frame(frame, ENGINES)
 
 
 @pytest.fixture(scope="module")
 def hall_frame():
-    frame, _ = scene_frame(read_capture(HALL))
+    frame, _ = assemble_scene(read_capture(HALL))
     return frame
 
 

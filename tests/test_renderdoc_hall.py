@@ -200,11 +200,11 @@ def test_explain_names_the_lights_acdream_bound():
 def test_vertex_output_alone_matches_by_its_world_positions(tmp_path):
     # acdream's vertex output carries vWorldPos (landblock space for a capture): with no
     # vertex input, the cell's vertices are matched in that frame
-    from aclight.evaluate import evaluate_frame, scene_frame
+    from aclight.evaluate import assemble_scene, evaluate_frame
     from aclight.imports import renderdoc as rd
     from aclight.parse import read_capture
 
-    frame, _ = scene_frame(read_capture(HALL))
+    frame, _ = assemble_scene(read_capture(HALL))
     cell = next(c for c in evaluate_frame(frame, ["retail"]).cells if c.cell.cell_id == 0xA9B40100)
     head, rows = read_csv(FOLDER / "vs-out.csv")
     idx = np.array([int(r[1]) for r in rows])

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from rich.table import Table
 
+from aclight import report
 from aclight import stability as st
 from aclight.engines import Environment, LightArrays, Options, retail
 from aclight.errors import ChoiceError
@@ -253,7 +254,7 @@ def test_probe_geometry_holds_to_the_ulp():
 
 
 def test_table(smap, capsys):
-    table = st.stability_table(smap)
+    table = report.stability_table(smap)
     assert isinstance(table, Table)
     assert len(table.columns) == 1 + len(smap.methods)
     assert table.row_count == len(smap.conditions)
@@ -277,7 +278,7 @@ def _cell(**kw) -> st.StabilityCell:
     (dict(status="refused", steps=None, worst_vertex=None, message="no"), "refused", "magenta"),
 ])
 def test_cell_text(kw, text, style):
-    assert st.cell_text(_cell(**kw)) == (text, style)
+    assert report.cell_text(_cell(**kw)) == (text, style)
 
 
 # ----------------------------------------------------------------------------- decimal reference

@@ -19,6 +19,7 @@ from rich.console import Console
 
 from aclight.errors import InputError
 from aclight.live import follow
+from aclight.report.live import WatchScreen
 from aclight.parse import read_capture, read_text
 
 HALL = ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"
@@ -70,7 +71,7 @@ def test_the_light_table_stays_while_other_hits_update_the_status_line(tmp_path)
     console, buffer = screen(height=70)
     got = []
     thread = writer(log, HALL.read_bytes(), pieces=60)
-    capture = follow(str(log), console, interval=0.01, timeout=10, on_frame=got.append)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, timeout=10, on_frame=got.append)
     thread.join()
     assert len(capture.frames) == 12 and capture.diagnostics == []
     assert [f.index for f in got] == list(range(12))
@@ -92,7 +93,7 @@ def test_a_small_complete_hit_shows_while_following(tmp_path):
     got = []
     started = time.monotonic()
     capture = follow(str(log), None, interval=0.01, timeout=4, alive=lambda: not got,
-                     on_frame=got.append, show=False)
+                     on_frame=got.append)
     assert time.monotonic() - started < 2  # shown at once, not at the end of input
     assert [len(f.lights) for f in got] == [5]
     assert len(capture.frames) == 1 and capture.diagnostics == []
@@ -114,7 +115,7 @@ def restart_then(tmp_path, swap) -> tuple:
         swap(log)
 
     thread = writer(log, RECORDS.read_bytes(), then=second)
-    capture = follow(str(log), console, interval=0.01, timeout=10, on_frame=on_frame)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, timeout=10, on_frame=on_frame)
     thread.join()
     return capture, got, renders(buffer)
 
@@ -153,7 +154,7 @@ def test_the_table_fits_the_terminal(tmp_path, height):
     log = tmp_path / "live.log"
     console, buffer = screen(height=height)
     writer(log, HALL.read_bytes(), pieces=10).join()
-    capture = follow(str(log), console, interval=0.01, timeout=10)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, timeout=10)
     assert len(capture.frames) == 12
     drawn = renders(buffer)
     assert all(len(r.split("\n")) <= height for r in drawn)
@@ -170,7 +171,7 @@ def test_a_waiting_screen_until_the_log_appears(tmp_path):
     log = tmp_path / "later.log"
     console, buffer = screen(width=400)
     thread = writer(log, HALL.read_bytes(), pieces=5, before=0.4)
-    capture = follow(str(log), console, interval=0.01, wait=5, timeout=10)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, wait=5, timeout=10)
     thread.join()
     assert len(capture.frames) == 12
     drawn = renders(buffer)
@@ -183,7 +184,7 @@ def test_a_log_that_never_appears_is_an_input_error_after_wait(tmp_path):
     console, buffer = screen(width=400)
     started = time.monotonic()
     with pytest.raises(InputError, match="no such file"):
-        follow(str(tmp_path / "never.log"), console, interval=0.01, wait=0.3)
+        follow(str(tmp_path / "never.log"), WatchScreen(console), interval=0.01, wait=0.3)
     assert 0.3 <= time.monotonic() - started < 3
     assert "waiting for" in buffer.getvalue()
 
@@ -204,7 +205,7 @@ def test_standard_input_through_a_pipe_until_its_end(tmp_path):
     got = []
     started = time.monotonic()
     with os.fdopen(read_end, "rb") as pipe:
-        capture = follow("-", None, interval=0.01, timeout=10, on_frame=got.append, show=False,
+        capture = follow("-", None, interval=0.01, timeout=10, on_frame=got.append,
                          stdin=pipe)
     thread.join()
     assert time.monotonic() - started < 5  # ended at the end of input, not at the timeout
@@ -217,7 +218,7 @@ def test_standard_input_through_a_pipe_until_its_end(tmp_path):
 def test_dash_reads_sys_stdin(monkeypatch):
     monkeypatch.setattr(sys, "stdin", SimpleNamespace(buffer=io.BytesIO(HALL.read_bytes())))
     console, buffer = screen()
-    capture = follow("-", console, interval=0.01, timeout=10)
+    capture = follow("-", WatchScreen(console), interval=0.01, timeout=10)
     assert len(capture.frames) == 12
     assert "read <stdin>: 12 frames" in renders(buffer)[-1]
 
@@ -227,7 +228,7 @@ def test_json_mode_hands_each_frame_on_once_and_draws_nothing(tmp_path):
     console, buffer = screen()
     documents = []
     thread = writer(log, HALL.read_bytes(), pieces=50)
-    capture = follow(str(log), console, interval=0.01, timeout=10, show=False,
+    capture = follow(str(log), None, interval=0.01, timeout=10,
                      on_frame=lambda frame: documents.append(frame.model_dump_json()))
     thread.join()
     assert buffer.getvalue() == ""
@@ -243,7 +244,7 @@ def test_a_dump_cut_off_at_the_end_is_one_warning(tmp_path):
     log.write_bytes(data)
     console, buffer = screen()
     got = []
-    capture = follow(str(log), console, interval=0.01, timeout=0.3, on_frame=got.append)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, timeout=0.3, on_frame=got.append)
     assert [(d.severity, d.code, d.line) for d in capture.diagnostics] == [("warning", "cut-off", 53)]
     assert capture.diagnostics[0].message.startswith(
         "the last dump was cut off; showing frame 2 as far as it goes"
@@ -261,7 +262,7 @@ def test_ctrl_c_mid_dump_shows_the_last_complete_table(tmp_path):
         raise KeyboardInterrupt
 
     console, buffer = screen(height=60)
-    capture = follow(str(log), console, interval=0.01, timeout=5, alive=ctrl_c)
+    capture = follow(str(log), WatchScreen(console), interval=0.01, timeout=5, alive=ctrl_c)
     assert len(capture.diagnostics) == 1
     d = capture.diagnostics[0]
     assert (d.code, d.severity, d.line) == ("cut-off", "warning", 217)
@@ -273,7 +274,7 @@ def test_ctrl_c_mid_dump_shows_the_last_complete_table(tmp_path):
 def test_a_cut_off_dt_log_is_one_warning(tmp_path):
     log = tmp_path / "live.log"
     log.write_bytes(CUT_OFF.read_bytes())
-    capture = follow(str(log), None, interval=0.01, timeout=0.3, show=False)
+    capture = follow(str(log), None, interval=0.01, timeout=0.3)
     assert [d.code for d in capture.diagnostics] == ["cut-off"]
     assert "showing frame 0 as far as it goes" in capture.diagnostics[0].message
     assert len(capture.frames[0].lights) == 5
@@ -297,7 +298,7 @@ def test_an_idle_short_head_is_decoded_as_the_whole_file_is(tmp_path, name, cut)
     thread.start()
     while not log.exists():
         time.sleep(0.01)
-    capture = follow(str(log), None, interval=0.01, timeout=10, alive=thread.is_alive, show=False)
+    capture = follow(str(log), None, interval=0.01, timeout=10, alive=thread.is_alive)
     expected = read_capture(source)
     assert capture.encoding == expected.encoding
     assert [f.model_dump_json() for f in capture.frames] == [f.model_dump_json() for f in expected.frames]

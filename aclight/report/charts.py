@@ -13,17 +13,25 @@ files, and the machine may have no screen.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .bench import MethodRow, pareto_front
-from .errors import InputError
+from ..errors import InputError
+
+if TYPE_CHECKING:  # the rows' type only: the bench is a producer, charts draw what it made
+    from ..bench import MethodRow
 
 FORMATS = (".png", ".svg")
 
 
-def write_charts(rows: Sequence[MethodRow], path: str | Path) -> Path:
-    """Draw both charts into ``path`` (.png or .svg); returns the path written."""
+def write_charts(rows: Sequence[MethodRow], path: str | Path,
+                 fronts: Mapping[str, Sequence[MethodRow]] | None = None) -> Path:
+    """Draw both charts into ``path`` (.png or .svg); returns the path written.
+
+    fronts : each scene's Pareto front (``bench.pareto_front``), drawn through its rows;
+             a scene without one has no front drawn.
+    """
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
         raise InputError(f"{path}: a chart is written as {' or '.join(FORMATS)}; got {path.suffix or 'no suffix'!r}")
@@ -50,7 +58,7 @@ def write_charts(rows: Sequence[MethodRow], path: str | Path) -> Path:
                        edgecolor="black" if r.chosen_by_auto else "none", label=r.method)
             ax.annotate(r.method, (r.median_s, r.vertex_error.max), fontsize=7,
                         xytext=(4, 4), textcoords="offset points")
-        front = pareto_front(mine)
+        front = list((fronts or {}).get(scene, ()))
         ax.plot([r.median_s for r in front], [r.vertex_error.max for r in front],
                 color="grey", linestyle="--", linewidth=1, zorder=2, label="Pareto front")
         ax.set_xscale("log")

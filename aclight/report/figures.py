@@ -1,0 +1,198 @@
+"""Figures as tables: ``aclight bench`` (methods, fragment clamp, parse speed, cold start,
+the targets) and ``aclight stability`` (where each method breaks). Inputs are the bench's and
+the stability map's rows. Nothing here prints."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from rich.table import Table
+from rich.text import Text
+
+from .common import compact_table
+
+if TYPE_CHECKING:
+    from ..stability import StabilityCell, StabilityMap
+
+def _small(x: float) -> str:
+    """An error in steps, short: below a thousandth of a step only its bound is worth a
+    column (--json has every digit)."""
+    if x == 0:
+        return "0"
+    return "<.001" if abs(x) < 1e-3 else f"{x:.2g}"
+
+
+def _steps_cell(stats, label: str = "") -> Text:
+    if stats.nonfinite:
+        return Text(f"{label}{stats.nonfinite} non-finite", style="magenta")
+    style = "green" if stats.max == 0 else ("yellow" if stats.max <= 0.5 else "red")
+    return Text(f"{label}{_small(stats.max)}/{_small(stats.mean)}/{_small(stats.p95)}", style=style)
+
+
+def method_table(rows, ceiling: float | None = None) -> Table:
+    """`aclight bench`: a row a (scene, method): time, speed-up over exact, dense-equivalent
+    rate (and its ratio to numpy's elementwise ceiling), errors per vertex and per wall.
+    Two lines a row (the range under the median, the wall error under the vertex error) so
+    that every figure stays whole at 80 columns."""
+    title = "evaluation methods: speed against accuracy (one thread)"
+    if ceiling:
+        title += f"; numpy's elementwise ceiling here: {ceiling:.3g} pairs/s"
+    table = compact_table(title=title, title_justify="left")
+    for name, justify in (("scene", "left"), ("method", "left"), ("V×L", "right"),
+                          ("median s\nmin–max\n×exact", "right"), ("pairs/s\n÷ceiling", "right"),
+                          ("err vertex\nerr wall", "right")):
+        table.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
+    last = None
+    for r in rows:
+        method = Text(r.method, style="bold" if r.chosen_by_auto else "")
+        if r.note:
+            method.append(f"\n({r.note})", style="dim")
+        errors = _steps_cell(r.vertex_error, "v ")
+        errors.append("\n")
+        errors.append_text(_steps_cell(r.wall_error, "w "))
+        table.add_row(
+            r.scene if r.scene != last else "", method, f"{r.vertices}×{r.lights}",
+            f"{r.median_s:.4f}\n{r.min_s:.4f}–{r.max_s:.4f}\n{r.speedup:.2f}×",
+            f"{r.pairs_per_s:.3g}\n" + (f"{r.pairs_per_s / ceiling:.2f}" if ceiling else "—"),
+            errors,
+        )
+        last = r.scene
+    table.caption = (
+        "errors: against exact, in 8-bit steps of the largest channel, max/mean/p95 per vertex (v)"
+        " and per wall (w) (green 0, yellow ≤ ½, red more). pairs/s: V·L / time, dense-equivalent."
+        f" Bold: the method auto chose. Walls: coplanar triangles of one cell. {len(rows)} rows."
+    )
+    table.caption_justify = "left"
+    return table
+
+
+def targets_view(checks) -> Table:
+    """The issue's targets, each measured as a ratio in the same run."""
+    table = Table(title="targets", title_justify="left", header_style="bold")
+    for name in ("target", "measured", "needed", "met"):
+        table.add_column(name, justify="left" if name == "target" else "right")
+    for label, measured, needed, met in checks:
+        table.add_row(label, measured, needed, Text("yes" if met else "no", style="green" if met else "red"))
+    return table
+
+
+def fragment_table(rows) -> Table:
+    """acdream's fragment clamp: the closed form against k samples a triangle."""
+    table = Table(title="acdream's fragment clamp (acdream-fixd lit): closed form against k samples a triangle",
+                  title_justify="left", header_style="bold")
+    for name in ("scene", "method", "triangles", "median s", "× closed form", "triangle err max/mean/p95"):
+        table.add_column(name, justify="left" if name in ("scene", "method") else "right")
+    last = None
+    for r in rows:
+        table.add_row(r.scene if r.scene != last else "", r.method, f"{r.triangles:,}", f"{r.median_s:.5f}",
+                      f"{r.speedup:.2f}×", _steps_cell(r.triangle_error))
+        last = r.scene
+    table.caption = ("error: against the closed form, 8-bit steps of the largest channel. 1 sample is the"
+                     " centroid: the clamp of the triangle's mean, which §8 says is not the mean of the clamp.")
+    table.caption_justify = "left"
+    return table
+
+
+def parse_table(rows) -> Table:
+    """`aclight bench parse`: a row a (form, output, size)."""
+    table = Table(
+        title="aclight parse speed (one core, fresh process per row, import time excluded)",
+        title_justify="left",
+    )
+    for name, justify in (
+        ("form", "left"), ("output", "left"), ("size MB", "right"), ("s", "right"),
+        ("MB/s", "right"), ("target", "right"), ("ratio", "right"), ("lights", "right"),
+        ("peak RSS MB", "right"), ("of which imports", "right"), ("line split MB/s", "right"),
+    ):
+        table.add_column(name, justify=justify)
+    for r in rows:
+        style = "green" if r.ratio >= 1 else "red"
+        table.add_row(
+            r.form,
+            "arrays" if r.mode == "data" else "models",
+            f"{r.size_mb:.0f}",
+            f"{r.seconds:.2f}",
+            f"[{style}]{r.mb_per_s:.1f}[/]",
+            f"{r.target_mb_per_s:.0f}",
+            f"[{style}]{r.ratio:.2f}×[/]",
+            f"{r.lights:,}",
+            f"{r.peak_rss_mb:.0f}",
+            f"{r.baseline_rss_mb:.0f}",
+            f"{r.floor_mb_per_s:.0f} ({r.mb_per_s / r.floor_mb_per_s:.0%})",
+        )
+    table.caption = (
+        "arrays: decoded, validated and checked lights, as engines read them; models: also"
+        " one pydantic model per light, as --json and the tables need. Peak memory should"
+        " not grow with size. line split: reading and splitting the same file in Python"
+        " alone, the floor under any line parser on this machine (and aclight's share of it)."
+    )
+    table.caption_justify = "left"
+    return table
+
+
+def cold_start_table(rows) -> Table:
+    """`aclight bench diff`: a row a command, timed from a cold start."""
+    table = Table(title="cold start, fresh process per run", title_justify="left")
+    for name in ("command", "runs", "median s", "min–max s", "imports s", "python alone s", "target s", "ratio"):
+        table.add_column(name, justify="left" if name == "command" else "right")
+    for r in rows:
+        style = "green" if r.median_s <= r.target_s else "red"
+        table.add_row(
+            r.command, str(r.runs), f"[{style}]{r.median_s:.3f}[/]",
+            f"{r.min_s:.3f}–{r.max_s:.3f}",
+            f"{r.import_median_s:.3f} ({r.import_median_s / r.median_s:.0%})",
+            f"{r.interpreter_median_s:.3f}",
+            f"{r.target_s:.1f}", f"[{style}]{r.median_s / r.target_s:.2f}×[/]",
+        )
+    return table
+
+
+# -- stability: method × condition ---------------------------------------------------------
+
+
+def cell_text(cell: StabilityCell) -> tuple[str, str]:
+    """(text, rich style) of a cell: green exactly 0, yellow ≤ 1 step, red > 1, magenta
+    non-finite / refused."""
+    if cell.status == "refused":
+        return "refused", "magenta"
+    if cell.status == "non-finite":
+        extra = "" if cell.steps is None else f" ({_number(cell.steps)})"
+        return f"non-finite ×{cell.nonfinite}{extra}", "magenta"
+    if cell.steps is None:
+        return "—", "dim"
+    style = "green" if cell.steps == 0 else "yellow" if cell.steps <= 1 else "red"
+    return _number(cell.steps), style
+
+
+def _number(x: float) -> str:
+    if x == 0:
+        return "0"
+    if x < 1e-3:
+        return f"{x:.1e}"
+    return f"{x:.3g}"
+
+
+def stability_table(smap: StabilityMap) -> Table:
+    """Conditions (rows) × methods (columns), each cell the worst error in 8-bit steps,
+    coloured; the caption explains the units and the references. Not printed."""
+    decimal = [c for c in smap.conditions if smap.references[c] == "decimal"]
+    caption = (
+        "Worst per-vertex, per-channel |method − reference| in 8-bit steps (1 step = 1/255 of a channel), "
+        "over vertices finite in both; bake " + ("quantised (trunc(255·E))" if smap.quantize else "unquantised")
+        + ". Reference: " + (f"50-digit decimal §2-§4 for {', '.join(decimal)}; " if decimal else "")
+        + "the exact method (float64) elsewhere. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
+        "(×vertices whose finiteness disagrees with the reference) or refused (an input aclight refuses)."
+    )
+    table = Table(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
+                  title_justify="left", header_style="bold")
+    # conditions down, methods across: seven short method names fit a terminal's width
+    table.add_column("condition (* decimal reference)", no_wrap=True)
+    for m in smap.methods:
+        table.add_column(m, justify="right", no_wrap=True)
+    for c in smap.conditions:
+        row = []
+        for m in smap.methods:
+            text, style = cell_text(smap.cell(m, c))
+            row.append(Text(text, style=style))
+        table.add_row(c + (" *" if smap.references[c] == "decimal" else ""), *row)
+    return table
