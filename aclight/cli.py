@@ -7,19 +7,34 @@ Exit codes: 0 fine; 1 findings (diagnostics under --strict, walls that differ in
 from __future__ import annotations
 
 import contextlib
+import enum
+import functools
+import inspect
 import json
+import math
+import os
+import re
 import sys
+import typing
 from pathlib import Path
 from typing import Annotated, Optional
 
-import enum
-
 import typer
 from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+from typer import exceptions as typer_errors
+from typer._click import exceptions as click_errors
 
 from . import __version__
-from .errors import AclightError, ChoiceError, InputError, UsageError
+from .bundled import resolve_capture
+from .errors import AclightError, ChoiceError, InputError, UsageError, input_error
+from .names import ENGINE_NAMES, METHOD_NAMES
 from .schemas import Capture, Diagnostic
+
+# The commands import the rest of aclight (the engines, numpy, the pipeline, the report
+# layer) when they run, so that --version, --help and `scripts` start without them and
+# `aclight diff hall` stays under half a second cold (`aclight bench diff`).
 
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE, EXIT_INPUT = 0, 1, 2, 3
 
@@ -72,8 +87,6 @@ class _TrimmedLines:
 def _console(stderr: bool = False) -> Console:
     """A terminal console as wide as the terminal; piped output 120 columns unless COLUMNS
     says otherwise (rich would wrap tables at 80), without trailing spaces."""
-    import os
-
     # markup and emoji off: captured text ("[/x]" in a trigger, ":100:" in "file:100:")
     # is shown as it is, never read as styling; the project styles with Text objects
     probe = Console(stderr=stderr)
@@ -114,14 +127,11 @@ def _is_finding(d: Diagnostic) -> bool:
     return d.severity in ("error", "warning")
 
 
-def _load(path: str, strict_first: bool = False) -> Capture:
-    from .bundled import resolve_capture
-    from .parse import read_capture
+def _load(path: str) -> Capture:
+    from .pipeline import read_capture
 
-    try:
-        return read_capture(resolve_capture(path))
-    except InputError as exc:
-        raise fail(str(exc), EXIT_INPUT) from None
+    with _exit_codes():
+        return read_capture(path)
 
 
 def _print_diagnostics(capture: Capture) -> None:
@@ -264,8 +274,6 @@ def _placement(origin: str | None, rotation: str):
     try:
         o = tuple(float(x) for x in origin.split(","))
         q = tuple(float(x) for x in rotation.split(","))
-        import math
-
         if len(o) != 3 or len(q) != 4 or not all(math.isfinite(x) for x in (*o, *q)) or not any(q):
             raise ValueError
     except ValueError:
@@ -275,8 +283,6 @@ def _placement(origin: str | None, rotation: str):
 
 
 def _leak_choice(value: str | None) -> str | None:
-    import re
-
     from .engines.acdream import FIXED_MEMBERS
 
     if value is None:
@@ -289,8 +295,6 @@ def _leak_choice(value: str | None) -> str | None:
 
 def _non_negative(name: str, upper: float | None = None):
     """A callback that takes only a finite number ≥ 0 (and ≤ ``upper``)."""
-    import math
-
     def check(value):
         if value is None:
             return value
@@ -303,8 +307,6 @@ def _non_negative(name: str, upper: float | None = None):
 
 
 def _positive(name: str):
-    import math
-
     def check(value):
         if value is None:
             return value
@@ -389,10 +391,6 @@ MODEL_OPTIONS = (
 def _model_options(command):
     """Give a command the engines' model options (``MODEL_OPTIONS``, after its own) and hand
     them to it as one ``Options`` in its ``options`` parameter: declared once, not per command."""
-    import functools
-    import inspect
-    import typing
-
     hints = typing.get_type_hints(command, include_extras=True)
     own = [p.replace(annotation=hints.get(p.name, p.annotation))
            for p in inspect.signature(command).parameters.values() if p.name != "options"]
@@ -492,8 +490,6 @@ def eval_command(
 def _steps_tolerance(value: float) -> float:
     """--tolerance in 8-bit steps; finite, ≥ 0; a luminance fraction (the old unit) is
     refused with the conversion."""
-    import math
-
     if not math.isfinite(value) or value < 0:
         raise typer.BadParameter(f"{value!r}: the tolerance is a finite number of 8-bit steps, ≥ 0")
     if 0 < value < 0.05:
@@ -505,8 +501,6 @@ def _steps_tolerance(value: float) -> float:
 
 def _dumps(doc) -> str:
     """JSON with NaN and infinity as the strings the contracts use."""
-    import math
-
     def fix(x):
         if isinstance(x, float) and not math.isfinite(x):
             return "NaN" if math.isnan(x) else ("Infinity" if x > 0 else "-Infinity")
@@ -703,7 +697,6 @@ def watch(
     ] = False,
 ) -> None:
     """Follow a live log: the light table stays on screen, other hits update a status line."""
-    from .bundled import resolve_capture
     from .live import follow
     from .report.live import WatchScreen
 
@@ -738,8 +731,6 @@ def capture(
 
     The client keeps running throughout: cdb resumes it after the scripts (g), and at the
     end breaks in, clears the breakpoints and detaches (qd)."""
-    from rich.text import Text
-
     from . import capture as session
     from .live import follow
     from .report.live import WatchScreen
@@ -797,8 +788,6 @@ def scripts(
     ] = None,
 ) -> None:
     """List the cdb capture scripts, or print one (save it with --out and run it with $$><)."""
-    from rich.table import Table
-
     from .scripts import all_scripts, get_script, script_bytes
 
     if name is None:
@@ -824,8 +813,6 @@ def scripts(
     try:
         out_file.write_bytes(data)
     except OSError as exc:
-        from .errors import input_error
-
         raise fail(str(input_error(out_file, exc, "file to write")), EXIT_INPUT) from None
     err.print(f"wrote {out_file} ({len(data)} bytes); in cdb: $$><{out_file.resolve()}", markup=False,
               soft_wrap=True)
@@ -984,8 +971,6 @@ def _tidy(command, choices=None) -> None:
     """--help that reads: flags without a type, values named by what they mean
     (``METAVARS``), arguments by their name alone, and the engine and method choices from
     their registries' names. Applied to the click command typer builds."""
-    from .names import ENGINE_NAMES, METHOD_NAMES
-
     if choices is None:
         choices = {"ENGINE": f"Engines: {', '.join(ENGINE_NAMES)}.",
                    "METHOD": f"Methods: auto, {', '.join(METHOD_NAMES)}."}
@@ -1028,11 +1013,6 @@ EXIT_INTERNAL = 4
 def main() -> None:
     """``aclight``: usage errors as one line (exit 2), an unexpected error as one line
     saying "internal error" (exit 4; ``--debug`` or ACLIGHT_DEBUG=1 shows the traceback)."""
-    import os
-
-    from typer import exceptions as typer_errors
-    from typer._click import exceptions as click_errors
-
     debug = "--debug" in sys.argv[1:] or os.environ.get("ACLIGHT_DEBUG") == "1"
     args = [a for a in sys.argv[1:] if a != "--debug"]
     command = cli_command()

@@ -15,6 +15,8 @@ Section numbers (§n) refer to ``docs/lighting-models.md``.
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 from collections import defaultdict, deque
 from collections.abc import Iterable, Mapping, Sequence
@@ -25,6 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from aclight.colour import colour_difference
 from aclight.engines import ENGINES, get_engine
 from aclight.engines.base import (
     DEFAULT_OPTIONS,
@@ -48,6 +51,10 @@ Verdict = str
 a brightness verdict and "hue shifted" joined by ", " ("too dark, hue shifted")."""
 
 # ----------------------------------------------------------------------------- tolerances
+
+STEP = 1 / 255
+"""One 8-bit step of a channel or of luminance: the retail pipeline's resolution, and the
+unit of every tolerance the user gives."""
 
 COPLANAR_ANGLE_DEG = 0.5
 """Two triangles are one wall only if their normals differ by at most this: float32 noise
@@ -87,6 +94,10 @@ class EvaluateError(SceneStageError):
 
 class FrameChoiceError(EvaluateError, UsageError):
     """A frame asked for by number that the capture does not have (a usage error)."""
+
+
+class WallChoiceError(EvaluateError, UsageError):
+    """A wall asked for by name that the scene does not have, or more than one has."""
 
 
 # ----------------------------------------------------------------------------- models -> arrays
@@ -634,9 +645,11 @@ def _by_wall(results: Sequence[WallBrightness] | Mapping[str, WallBrightness]) -
 def compare(
     a_results: Sequence[WallBrightness] | Mapping[str, WallBrightness],
     b_results: Sequence[WallBrightness] | Mapping[str, WallBrightness],
-    tolerance: float = 1 / 255,
+    tolerance_steps: float = 1.0,
 ) -> tuple[WallComparison, ...]:
-    """Walls of engine b against the same walls of reference a, in a's order.
+    """Walls of engine b against the same walls of reference a, in a's order, within
+    ``tolerance_steps`` 8-bit steps (of Y and of each channel; the unit of every tolerance
+    aclight takes, ``auto``'s and the bench's included).
 
     Verdict, first that applies:
       "undefined"   either mean is NaN (a zero normal under acdream);
@@ -654,10 +667,10 @@ def compare(
                     brightness is matched (``colour_offset``), or, with ΔY in tolerance, in
                     some channel at all: a Y that matches with a colour that does not is
                     never "matches";
-      "matches"     none of these (1/255: one byte step of the retail pipeline).
+      "matches"     none of these (the default, one step: the retail pipeline's resolution).
     CIEDE2000 and the CIELAB hue angles are reported beside (``aclight.colour``).
     """
-    from aclight.colour import colour_difference
+    tolerance = tolerance_steps * STEP
     a, b = _by_wall(a_results), _by_wall(b_results)
     missing_b = [w for w in a if w not in b]
     missing_a = [w for w in b if w not in a]
@@ -1053,20 +1066,16 @@ class FrameEvaluation:
         listing = ", ".join(f"{w.name} ({places[w.name].label})" for c in self.cells for w in c.geometry.walls)
         if hits:
             shown = ", ".join(f"{w.name}" for _, w in hits)
-            raise EvaluateError(f"wall {name!r} is ambiguous: {shown} (name one by number)")
-        import difflib
-
+            raise WallChoiceError(f"wall {name!r} is ambiguous: {shown} (name one by number)")
         names = [w.name for c in self.cells for w in c.geometry.walls]
         close = difflib.get_close_matches(name, names, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise EvaluateError(f"no wall {name!r} in frame {self.frame.index}{hint} (walls: {listing})")
+        raise WallChoiceError(f"no wall {name!r} in frame {self.frame.index}{hint} (walls: {listing})")
 
     def explain(self, wall: str, engine: str, member: str | None = None) -> WallExplanation:
         """One wall under one engine. Where the engine's light set is a family (D-2), every
         member is listed with the wall's colour under it, and the vertices are explained
         under ``member`` (default: the member at the top of the wall's range)."""
-        import dataclasses
-
         cell, w = self.find_wall(wall)
         result = cell._result(engine)
         place = next(p for p in cell.places if p.wall == w.name)

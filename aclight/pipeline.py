@@ -37,15 +37,12 @@ from .contracts import (
 from .engines import Options
 from .errors import InputError, OnError, SceneStageError, UsageError
 from .evaluate import (
-    CAUSES, Cause, FrameEvaluation, GroundTruth, SceneAssembler, WallBrightness, WallComparison, WallPlace,
+    CAUSES, STEP, Cause, FrameEvaluation, GroundTruth, SceneAssembler, WallBrightness, WallComparison, WallPlace,
     compare, difference_causes, evaluate_frame, group_causes,
 )
 from .parse import FrameStream, open_capture
 from .parse import read_capture as _read_whole
 from .schemas import Capture, Cell, Diagnostic, Frame
-
-STEP = 1 / 255
-"""One 8-bit step of a channel or of luminance: the unit of every tolerance the user gives."""
 
 RENDERDOC_PREFIX = "renderdoc:"
 """An engine named so is acdream's own output (``imports.acdream_output``)."""
@@ -319,8 +316,7 @@ def diff_capture(path: str, a: str, b: str, options: Options, *, tolerance_steps
     b = engine_name(b)
     ev = evaluated.evaluation
     ba, bb = ev.brightness(a), ev.brightness(b)
-    # compare takes its tolerance as a fraction of full scale: the user's unit is the step
-    comparisons = compare(ba, bb, tolerance=tolerance_steps * STEP)
+    comparisons = compare(ba, bb, tolerance_steps=tolerance_steps)
     by_a, by_b = {x.wall: x for x in ba}, {x.wall: x for x in bb}
     causes = {c.wall: tuple(difference_causes(ev, c.wall, a, b, c)) for c in comparisons if c.verdict != "matches"}
     rows = tuple((c, by_a[c.wall], by_b[c.wall]) for c in comparisons)
@@ -342,19 +338,11 @@ class ExplainResult:
 
 def explain_capture(path: str, wall: str, engine: str, options: Options, **route) -> ExplainResult:
     """One wall's vertices under one engine: each light's term, the running sum, the cuts.
-    A wall the scene does not have is a ``UsageError`` naming the walls it has."""
-    from .errors import ChoiceError
-    from .evaluate import EvaluateError
-
+    A wall the scene does not have is a ``WallChoiceError`` (a ``UsageError``) naming the
+    walls it has."""
     evaluated = evaluate_capture(path, [engine], options, method="exact", **route)
     name = engine_name(engine)
-    try:
-        explanation = evaluated.evaluation.explain(wall, name)
-    except ChoiceError:
-        raise
-    except EvaluateError as exc:  # an unknown wall: the user's choice
-        raise UsageError(str(exc)) from None
-    return ExplainResult(evaluated, name, explanation)
+    return ExplainResult(evaluated, name, evaluated.evaluation.explain(wall, name))
 
 
 # ----------------------------------------------------------------------------- two captures

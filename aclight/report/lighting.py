@@ -13,7 +13,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from ..evaluate import CAUSES
+from ..evaluate import CAUSES, STEP
 from ..schemas import slot_label
 from .common import compact_table, fixed, note, number, swatch
 
@@ -29,8 +29,6 @@ VERDICT_STYLE = {
     "hue shifted": "magenta",
     "undefined": "bold red",
 }
-STEP = 1 / 255
-"""One 8-bit step: the retail pipeline's resolution, and the unit differences are read in."""
 
 
 def steps(delta: float) -> Text:
