@@ -12,7 +12,9 @@ from rich.text import Text
 
 from ..capdiff import LightDiff
 from ..schemas import Capture, Diagnostic, Frame, Light, slot_label
-from .common import PATH_STYLE, SEVERITY_STYLE, cell_name, compact_table, fixed, light_range, number, swatch, vector
+from .common import (
+    PATH_STYLE, SEVERITY_STYLE, PlainTable, cell_name, compact_table, fixed, light_range, number, swatch, vector,
+)
 
 def frame_title(frame: Frame, source: str | None = None) -> str:
     where = f"{source}, " if source else ""
@@ -145,7 +147,7 @@ def capture_view(capture: Capture, frames: Iterable[Frame] | None = None) -> Gro
 
 
 def diagnostics_table(source: str, diagnostics: Sequence[Diagnostic]) -> Table:
-    table = Table(title=f"{len(diagnostics)} problems in {source}", title_justify="left")
+    table = PlainTable(title=f"{len(diagnostics)} problems in {source}", title_justify="left")
     table.add_column("line", justify="right")
     table.add_column("severity")
     table.add_column("light")
@@ -221,7 +223,7 @@ def capture_diff_view(result: LightDiff) -> Group:
         )
     parts: list = []
     if result.frame_fields:
-        header = Table(title="world_lights header", title_justify="left")
+        header = PlainTable(title="world_lights header", title_justify="left")
         for name in ("field", "a", "b"):
             header.add_column(name)
         for f in result.frame_fields:

@@ -31,9 +31,14 @@ def number(value: float | None, digits: int = 6) -> Text:
     return Text(f"{value:.{digits}g}")
 
 
+FIXED_LIMIT = 1e9
+"""Beyond this a value is no lighting figure but a corrupt one: shown as %g."""
+
+
 def fixed(value: float | None, decimals: int) -> Text:
-    """A float with fixed decimals, for columns that line up."""
-    if value is None or not math.isfinite(value):
+    """A float with fixed decimals, for columns that line up; one too large for a column
+    (a corrupt 1e308) in the short form of ``number``, never as its 300 digits."""
+    if value is None or not math.isfinite(value) or abs(value) >= FIXED_LIMIT:
         return number(value)
     return Text(f"{value:.{decimals}f}")
 
@@ -71,13 +76,29 @@ def swatch(rgb: Sequence[float] | None, with_numbers: bool = True) -> Text:
     return out
 
 
+def _plain(value):
+    return Text(value) if isinstance(value, str) else value
+
+
+class PlainTable(Table):
+    """A rich Table whose titles, captions and cells given as ``str`` are plain text: a
+    captured trigger, path or value ("[/x]", "file:100:") is shown as it is on any console,
+    never read as markup or as an emoji code. Styled parts come as ``Text``."""
+
+    def __init__(self, *headers, title=None, caption=None, **kwargs) -> None:
+        super().__init__(*headers, title=_plain(title), caption=_plain(caption), **kwargs)
+
+    def add_row(self, *renderables, **kwargs) -> None:
+        super().add_row(*(_plain(r) for r in renderables), **kwargs)
+
+
 def compact_table(**kwargs) -> Table:
     """A table of figures drawn without side borders and with one space between columns,
     so that it fits 80 columns."""
     kwargs.setdefault("box", box.SIMPLE_HEAD)
     kwargs.setdefault("header_style", "bold")
     kwargs.setdefault("padding", (0, 0))  # the column separator is the one space
-    return Table(pad_edge=False, show_edge=False, collapse_padding=True, **kwargs)
+    return PlainTable(pad_edge=False, show_edge=False, collapse_padding=True, **kwargs)
 
 
 def cell_name(cell_id: int | None) -> Text | str:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from rich.table import Table
 from rich.text import Text
 
-from .common import compact_table
+from .common import PlainTable, compact_table
 
 if TYPE_CHECKING:
     from ..stability import StabilityCell, StabilityMap
@@ -68,7 +68,7 @@ def method_table(rows, ceiling: float | None = None) -> Table:
 
 def targets_view(checks) -> Table:
     """The issue's targets, each measured as a ratio in the same run."""
-    table = Table(title="targets", title_justify="left", header_style="bold")
+    table = PlainTable(title="targets", title_justify="left", header_style="bold")
     for name in ("target", "measured", "needed", "met"):
         table.add_column(name, justify="left" if name == "target" else "right")
     for label, measured, needed, met in checks:
@@ -78,7 +78,7 @@ def targets_view(checks) -> Table:
 
 def fragment_table(rows) -> Table:
     """acdream's fragment clamp: the closed form against k samples a triangle."""
-    table = Table(title="acdream's fragment clamp (acdream-fixd lit): closed form against k samples a triangle",
+    table = PlainTable(title="acdream's fragment clamp (acdream-fixd lit): closed form against k samples a triangle",
                   title_justify="left", header_style="bold")
     for name in ("scene", "method", "triangles", "median s", "× closed form", "triangle err max/mean/p95"):
         table.add_column(name, justify="left" if name in ("scene", "method") else "right")
@@ -95,7 +95,7 @@ def fragment_table(rows) -> Table:
 
 def parse_table(rows) -> Table:
     """`aclight bench parse`: a row a (form, output, size)."""
-    table = Table(
+    table = PlainTable(
         title="aclight parse speed (one core, fresh process per row, import time excluded)",
         title_justify="left",
     )
@@ -132,7 +132,7 @@ def parse_table(rows) -> Table:
 
 def cold_start_table(rows) -> Table:
     """`aclight bench diff`: a row a command, timed from a cold start."""
-    table = Table(title="cold start, fresh process per run", title_justify="left")
+    table = PlainTable(title="cold start, fresh process per run", title_justify="left")
     for name in ("command", "runs", "median s", "min–max s", "imports s", "python alone s", "target s", "ratio"):
         table.add_column(name, justify="left" if name == "command" else "right")
     for r in rows:
@@ -183,7 +183,7 @@ def stability_table(smap: StabilityMap) -> Table:
         + "the exact method (float64) elsewhere. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
         "(×vertices whose finiteness disagrees with the reference) or refused (an input aclight refuses)."
     )
-    table = Table(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
+    table = PlainTable(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
                   title_justify="left", header_style="bold")
     # conditions down, methods across: seven short method names fit a terminal's width
     table.add_column("condition (* decimal reference)", no_wrap=True)

@@ -15,7 +15,7 @@ from rich.text import Text
 
 from ..evaluate import CAUSES, STEP
 from ..schemas import slot_label
-from .common import compact_table, fixed, note, number, swatch
+from .common import PlainTable, compact_table, fixed, note, number, swatch
 
 if TYPE_CHECKING:  # the results' types only: the pipeline imports the engines
     from ..evaluate import FrameEvaluation
@@ -91,7 +91,7 @@ def eval_table(evaluation, engines: Sequence[str], source: str) -> Table:
 
 
 def ground_truth_table(truths) -> Table:
-    table = Table(
+    table = PlainTable(
         title="retail bake against the captured vertex colours", title_justify="left",
         header_style="bold",
     )

@@ -1,0 +1,115 @@
+"""The pipeline: one route from a capture to each command's typed result, reading a capture
+as a stream so that only the frames a command needs are kept."""
+
+from __future__ import annotations
+
+import gc
+import sys
+import weakref
+
+import pytest
+from conftest import CAPTURES, FIXTURES, ROOT
+
+from aclight import pipeline
+from aclight.capdiff import diff_captures
+from aclight.engines import Options
+from aclight.errors import CaptureError, ChoiceError, OnError, UsageError
+from aclight.evaluate import FrameChoiceError, SceneAssembler
+from aclight.parse import read_capture
+
+sys.path.insert(0, str(CAPTURES))
+from make_long_hall import write_long_hall  # noqa: E402
+
+HALL = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
+
+
+def test_on_error_takes_the_enum_and_its_old_strings_and_refuses_a_misspelling():
+    assert OnError.of(OnError.RAISE) is OnError.RAISE
+    assert OnError.of("collect") is OnError.COLLECT and OnError.of("raise") is OnError.RAISE
+    # "Raise" used to be read as collect without a word
+    with pytest.raises(ValueError, match="did you mean 'raise'"):
+        OnError.of("Raise")
+    with pytest.raises(ValueError):
+        pipeline.read_capture(HALL, on_error="stop")
+
+
+def test_a_raised_capture_error_carries_its_diagnostics():
+    bad = str(FIXTURES / "bad-nan-old.log")
+    with pytest.raises(CaptureError) as info:
+        pipeline.read_capture(bad, on_error=OnError.RAISE)
+    assert info.value.line is not None and info.value.source == bad
+    # the parser passes them on once it is updated; until then the attribute exists, empty
+    assert isinstance(info.value.diagnostics, tuple)
+    err = CaptureError("a.log", 3, "bad value", diagnostics=read_capture(bad).diagnostics[:2])
+    assert len(err.diagnostics) == 2 and str(err) == "a.log:3: bad value"
+
+
+def test_the_assembler_keeps_only_the_frames_it_needs():
+    # every frame handed to it is dropped unless it is the lights' frame or holds a cell
+    frames = read_capture(HALL).frames
+    refs: list[weakref.ref] = []
+
+    def copies(n):
+        for k in range(n):
+            for f in frames:
+                copy = f.model_copy(update={"index": k * len(frames) + f.index})
+                refs.append(weakref.ref(copy))
+                yield copy
+
+    assembler = SceneAssembler("hall", None)
+    for f in copies(30):
+        assembler.add(f)
+    gc.collect()
+    alive = [r for r in refs if r() is not None]
+    cell_frames = sum(1 for f in frames if f.cells)
+    # the last world frame, the last lit one, and the frames whose cells are the latest dumps
+    assert len(alive) <= 2 + cell_frames < 30
+    assert assembler.frames == 30 * len(frames)
+
+
+def test_a_long_log_of_the_hall_repeated_is_the_hall(tmp_path):
+    long = tmp_path / "long.log"
+    write_long_hall(long, 0.3)  # five times the hall's hits
+    options = Options()
+    short = pipeline.eval_capture(HALL, ["retail", "acdream"], options).document()
+    repeated = pipeline.eval_capture(str(long), ["retail", "acdream"], options).document()
+    assert repeated.frame > short.frame  # the last world frame of the long log
+    assert repeated.walls == short.walls and repeated.ground_truth == short.ground_truth
+
+
+def test_the_frame_is_chosen_as_parse_numbers_them_negative_from_the_end():
+    n = len(read_capture(HALL).frames)
+    options = Options()
+    with pytest.raises(FrameChoiceError):
+        pipeline.evaluate_capture(HALL, ["retail"], options, frame=n)
+    assert isinstance(FrameChoiceError("x"), UsageError)
+    world = [f.index for f in read_capture(HALL).frames if f.lights and f.num_static_lights is not None]
+    last = pipeline.evaluate_capture(HALL, ["retail"], options, frame=world[-1] - n)
+    assert last.evaluation.frame.index == world[-1]
+
+
+def test_an_unknown_wall_or_light_set_is_a_usage_error():
+    with pytest.raises(UsageError, match="no wall 'c0100/w99'"):
+        pipeline.explain_capture(HALL, "c0100/w99", "retail", Options())
+    with pytest.raises(ChoiceError):
+        pipeline.evaluate_capture(HALL, ["acdream"], Options(leak="object:S99"))
+
+
+def test_two_captures_streamed_are_diffed_as_when_read_whole(tmp_path):
+    other = FIXTURES / "dt-renderlight-r2.log"
+    streamed = pipeline.diff_two_captures(HALL, str(other))
+    whole = diff_captures(read_capture(HALL), read_capture(other))
+    assert streamed.diff == whole
+    assert not streamed.identical and pipeline.diff_two_captures(HALL, HALL).identical
+    doc = streamed.document()
+    assert doc.summary == whole.summary and doc.added == whole.added
+
+
+def test_diff_result_counts_the_gate_and_keeps_the_tolerance_in_steps():
+    result = pipeline.diff_capture(HALL, "retail", "acdream-fixd", Options(), tolerance_steps=1.0)
+    doc = result.document()
+    assert doc.tolerance_steps == 1.0 and doc.tolerance == pytest.approx(1 / 255)
+    assert doc.summary.differ == len(result.differ) == sum(
+        1 for w in doc.walls if w.verdict not in ("matches", "undetermined"))
+    wider = pipeline.diff_capture(HALL, "retail", "acdream-fixd", Options(), tolerance_steps=255.0)
+    assert wider.differ == ()  # nothing differs by more than full scale
