@@ -136,3 +136,12 @@ def test_the_watch_screen_draws_each_status_and_stops():
 @pytest.mark.parametrize("name", ["capture_view", "lights_table", "eval_table", "diff_view", "stability_table"])
 def test_renderers_live_in_the_report_package(name):
     assert getattr(report, name).__module__.startswith("aclight.report.")
+
+
+def test_the_bench_tables_style_their_figures_instead_of_printing_markup():
+    from types import SimpleNamespace
+
+    row = SimpleNamespace(command="aclight diff hall", runs=5, median_s=0.45, min_s=0.4, max_s=0.5,
+                          import_median_s=0.15, interpreter_median_s=0.02, target_s=0.5)
+    shown = text_of(report.cold_start_table([row]), width=160)
+    assert "0.450" in shown and "0.90×" in shown and "[" not in shown

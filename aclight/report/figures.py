@@ -112,9 +112,9 @@ def parse_table(rows) -> Table:
             "arrays" if r.mode == "data" else "models",
             f"{r.size_mb:.0f}",
             f"{r.seconds:.2f}",
-            f"[{style}]{r.mb_per_s:.1f}[/]",
+            Text(f"{r.mb_per_s:.1f}", style=style),
             f"{r.target_mb_per_s:.0f}",
-            f"[{style}]{r.ratio:.2f}×[/]",
+            Text(f"{r.ratio:.2f}×", style=style),
             f"{r.lights:,}",
             f"{r.peak_rss_mb:.0f}",
             f"{r.baseline_rss_mb:.0f}",
@@ -138,11 +138,11 @@ def cold_start_table(rows) -> Table:
     for r in rows:
         style = "green" if r.median_s <= r.target_s else "red"
         table.add_row(
-            r.command, str(r.runs), f"[{style}]{r.median_s:.3f}[/]",
+            r.command, str(r.runs), Text(f"{r.median_s:.3f}", style=style),
             f"{r.min_s:.3f}–{r.max_s:.3f}",
             f"{r.import_median_s:.3f} ({r.import_median_s / r.median_s:.0%})",
             f"{r.interpreter_median_s:.3f}",
-            f"{r.target_s:.1f}", f"[{style}]{r.median_s / r.target_s:.2f}×[/]",
+            f"{r.target_s:.1f}", Text(f"{r.median_s / r.target_s:.2f}×", style=style),
         )
     return table
 
