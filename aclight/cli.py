@@ -164,7 +164,7 @@ def parse(
         bool, typer.Option("--strict", help="Exit 1 when any error or warning is found.")
     ] = False,
     frame: Annotated[
-        Optional[int], typer.Option("--frame", "-f", help="Show only this frame (0-based).")
+        Optional[int], typer.Option("--frame", "-f", help="Show only this frame (0-based; negative counts from the end).")
     ] = None,
 ) -> None:
     """Every light of every breakpoint hit: its values and the path the client sends it down."""
@@ -179,9 +179,9 @@ def parse(
         if not as_json:
             frames = capture.frames
             if frame is not None:
-                if not 0 <= frame < len(frames):
+                if not -len(frames) <= frame < len(frames):
                     raise fail(
-                        f"{capture.source}: no frame {frame} (it has {len(frames)})", EXIT_USAGE
+                        f"{capture.source}: no frame {frame} (it has {len(frames)}; -1 is the last)", EXIT_USAGE
                     )
                 frames = [frames[frame]]
             out.print(report.capture_view(capture, frames))
@@ -417,7 +417,8 @@ ExplainMethodOpt = Annotated[
     bool, typer.Option("--explain", help="Say which method auto chose and why.")
 ]
 FrameOpt = Annotated[
-    Optional[int], typer.Option("--frame", "-f", help="The frame whose lights are used.")
+    Optional[int], typer.Option("--frame", "-f", help="The frame whose lights are used (negative counts from the end;"
+                                " default: the last that dumped world_lights).")
 ]
 
 
