@@ -113,3 +113,38 @@ def test_diff_result_counts_the_gate_and_keeps_the_tolerance_in_steps():
         1 for w in doc.walls if w.verdict not in ("matches", "undetermined"))
     wider = pipeline.diff_capture(HALL, "retail", "acdream-fixd", Options(), tolerance_steps=255.0)
     assert wider.differ == ()  # nothing differs by more than full scale
+
+
+def test_diff_of_two_captures_on_the_command_line_reports_what_changed():
+    # multi-break.log's last world frame has 1 dynamic light (the viewer light); the records
+    # capture's has 2: the viewer light, moved, and the portal. The moved distance is worked
+    # out here from the two captured positions, not taken from capdiff.
+    import json
+    import math
+
+    from typer.testing import CliRunner
+
+    from aclight.cli import app
+
+    a_path, b_path = FIXTURES / "multi-break.log", FIXTURES / "printf-records.log"
+
+    def world(path):
+        return [f for f in read_capture(path).frames if f.lights and f.num_static_lights is not None][-1]
+
+    a, b = world(a_path), world(b_path)
+    viewer_a = next(l for l in a.lights if l.list == "dynamic" and l.index == 0)
+    viewer_b = next(l for l in b.lights if l.list == "dynamic" and l.index == 0)
+    moved = math.dist(viewer_a.position, viewer_b.position)
+    assert moved > 0.01  # beyond the 1 cm within which two positions are one place
+
+    result = CliRunner().invoke(app, ["diff", str(a_path), str(b_path), "--json"])
+    assert result.exit_code == 1
+    doc = json.loads(result.stdout)
+    assert (doc["a_frame"], doc["b_frame"]) == (a.index, b.index)
+    assert [(c["list"], c["index_b"]) for c in doc["added"]] == [("dynamic", 1)]
+    (changed,) = doc["changed"]
+    assert (changed["list"], changed["index_a"], changed["index_b"]) == ("dynamic", 0, 0)
+    assert changed["moved_m"] == pytest.approx(moved, rel=1e-9)
+    header = {f["name"]: (f["a"], f["b"]) for f in doc["frame_fields"]}
+    assert header["num_dynamic_lights"] == (a.num_dynamic_lights, b.num_dynamic_lights) == (1, 2)
+    assert doc["summary"]["lights_a"] == len(a.lights) and doc["summary"]["lights_b"] == len(b.lights)
