@@ -1,7 +1,10 @@
-"""The `aclight` command. The only module that prints; commands hold no logic of their own.
+"""The `aclight` command. The only module that prints; commands hold no logic of their own:
+each parses its options, calls ``aclight.pipeline`` (or the producer it needs), prints the
+report layer's renderables of the typed result and sets the exit code.
 
 Exit codes: 0 fine; 1 findings (diagnostics under --strict, walls that differ in `diff`);
-2 usage; 3 unreadable input.
+2 usage (``errors.UsageError``); 3 unreadable input (any other ``AclightError``); 4 an
+internal error (a bug).
 """
 
 from __future__ import annotations
