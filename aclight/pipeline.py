@@ -26,23 +26,32 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .auto import Choice, apply_method
 from .bundled import resolve_capture
 from .capdiff import FrameSelector, LightDiff, diff_lights
-from .contracts import (
-    ByCause, CaptureDiffDocument, DiffDocument, DiffSummary, EvalDocument, ExplainDocument, MethodDoc,
-    SourcedDiagnostic, diff_wall, eval_wall,
-)
 from .engines import Options
 from .errors import InputError, OnError, SceneStageError, UsageError
 from .evaluate import (
-    CAUSES, STEP, Cause, FrameEvaluation, GroundTruth, SceneAssembler, WallBrightness, WallComparison, WallPlace,
-    compare, difference_causes, evaluate_frame, group_causes,
+    CAUSES, STEP, Cause, FrameEvaluation, GroundTruth, SceneAssembler, WallBrightness, WallComparison,
+    WallExplanation, WallPlace, compare, difference_causes, evaluate_frame, group_causes,
 )
 from .parse import FrameStream, open_capture
 from .parse import read_capture as _read_whole
 from .schemas import Capture, Cell, Diagnostic, Frame
+
+if TYPE_CHECKING:
+    from .contracts import CaptureDiffDocument, DiffDocument, EvalDocument, ExplainDocument, MethodDoc
+
+
+def _contracts():
+    """The JSON documents' models, loaded when a document is asked for: building them
+    (pydantic's RootModel and its plugin machinery) costs tens of milliseconds of a cold
+    start that only --json needs."""
+    from . import contracts
+
+    return contracts
 
 RENDERDOC_PREFIX = "renderdoc:"
 """An engine named so is acdream's own output (``imports.acdream_output``)."""
@@ -211,7 +220,7 @@ def engine_name(engine: str) -> str:
 
 
 def _method_doc(choice: Choice) -> MethodDoc:
-    return MethodDoc(chosen=choice.method, tolerance_steps=choice.tolerance, reasons=list(choice.reasons))
+    return _contracts().MethodDoc(chosen=choice.method, tolerance_steps=choice.tolerance, reasons=list(choice.reasons))
 
 
 # ----------------------------------------------------------------------------- eval
@@ -226,12 +235,13 @@ class EvalResult:
     ground_truth: tuple[GroundTruth, ...]
 
     def document(self) -> EvalDocument:
+        c = _contracts()
         ev = self.evaluated.evaluation
         places = ev.places()
-        return EvalDocument(
+        return c.EvalDocument(
             source=self.evaluated.source, frame=ev.frame.index, engines=list(self.engines),
             method=_method_doc(self.evaluated.choice),
-            walls=[eval_wall(b, places[b.wall]) for name in self.engines for b in ev.brightness(name)],
+            walls=[c.eval_wall(b, places[b.wall]) for name in self.engines for b in ev.brightness(name)],
             ground_truth=list(self.ground_truth), diagnostics=list(self.evaluated.diagnostics),
         )
 
@@ -291,20 +301,21 @@ class DiffResult:
         return any(x.range is not None for _, ba, bb in self.rows for x in (ba, bb))
 
     def document(self) -> DiffDocument:
+        c = _contracts()
         places = self.places
-        return DiffDocument(
+        return c.DiffDocument(
             source=self.evaluated.source, frame=self.evaluated.evaluation.frame.index, a=self.a, b=self.b,
             tolerance=self.tolerance_steps * STEP, tolerance_steps=self.tolerance_steps,
             method=_method_doc(self.evaluated.choice),
-            walls=[diff_wall(c, ba, bb, places[c.wall], self.causes.get(c.wall, ())) for c, ba, bb in self.rows],
-            summary=DiffSummary(
+            walls=[c.diff_wall(w, ba, bb, places[w.wall], self.causes.get(w.wall, ())) for w, ba, bb in self.rows],
+            summary=c.DiffSummary(
                 walls=len(self.rows), differ=len(self.differ), undetermined=len(self.undetermined),
-                by_cause=[ByCause(cause=code, walls=walls, what=CAUSES[code][0], fix=CAUSES[code][1])
+                by_cause=[c.ByCause(cause=code, walls=walls, what=CAUSES[code][0], fix=CAUSES[code][1])
                           for code, walls in self.groups],
             ),
             leaked_set="; ".join(self.leaked_sets) or None,
-            diagnostics=[SourcedDiagnostic(**d.model_dump()) for d in self.evaluated.diagnostics]
-            + [SourcedDiagnostic(**d.model_dump(), source=src) for src, d in self.evaluated.imported],
+            diagnostics=[c.SourcedDiagnostic(**d.model_dump()) for d in self.evaluated.diagnostics]
+            + [c.SourcedDiagnostic(**d.model_dump(), source=src) for src, d in self.evaluated.imported],
         )
 
 
@@ -330,7 +341,7 @@ def diff_capture(path: str, a: str, b: str, options: Options, *, tolerance_steps
 class ExplainResult:
     evaluated: Evaluated
     engine: str
-    explanation: ExplainDocument
+    explanation: WallExplanation
 
     def document(self) -> ExplainDocument:
         return self.explanation
@@ -361,7 +372,7 @@ class CaptureDiffResult:
         return self.diff.identical
 
     def document(self) -> CaptureDiffDocument:
-        return CaptureDiffDocument.of(self.diff)
+        return _contracts().CaptureDiffDocument.of(self.diff)
 
 
 def _pick_frame(path: str, index: int | None, on_error: OnError | str) -> tuple[CaptureInfo, Frame]:
