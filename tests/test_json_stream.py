@@ -15,6 +15,7 @@ from aclight.parse import FrameStream, read_capture, read_text, write_json
 
 CAPTURES = sorted(FIXTURES.glob("*.log")) + [ROOT / "aclight" / "data" / "holtburg-meeting-hall.log"]
 SCHEMA = json.loads((ROOT / "schemas" / "capture.schema.json").read_text(encoding="utf-8"))
+PARSE_SCHEMA = json.loads((ROOT / "schemas" / "parse.schema.json").read_text(encoding="utf-8"))
 
 
 def streamed(data: bytes, source: str = "<text>", frame=None) -> str:
@@ -28,6 +29,7 @@ def test_streamed_document_equals_the_models_and_validates(path):
     text = streamed(path.read_bytes(), str(path))
     doc = json.loads(text)
     jsonschema.validate(doc, SCHEMA)
+    jsonschema.validate(doc, PARSE_SCHEMA)
     assert doc == json.loads(read_capture(path).model_dump_json())
 
 
@@ -89,6 +91,7 @@ def test_several_files_are_one_document_of_captures():
     runner = CliRunner()
     paths = [str(FIXTURES / "dd-rows.log"), str(FIXTURES / "df-rows.log")]
     doc = json.loads(runner.invoke(app, ["parse", "--json", *paths]).stdout)
+    jsonschema.validate(doc, PARSE_SCHEMA)
     assert [c["source"] for c in doc["captures"]] == paths
     for c in doc["captures"]:
         jsonschema.validate(c, SCHEMA)
@@ -118,3 +121,13 @@ def test_past_the_diagnostic_limit_the_rest_are_counted_not_kept(monkeypatch):
     summary = listed[-1]
     assert summary.line is None and summary.severity == "error"
     assert summary.message.startswith("7 more bad-record errors not listed")
+
+
+def test_a_negative_frame_counts_from_the_end_in_the_json_too():
+    runner = CliRunner()
+    hall = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
+    full = json.loads(runner.invoke(app, ["parse", "--json", hall]).stdout)["frames"]
+    for k in (-1, -2, -len(full)):
+        doc = json.loads(runner.invoke(app, ["parse", "--json", "--frame", str(k), hall]).stdout)
+        assert doc["frames"] == [full[k]]
+    assert runner.invoke(app, ["parse", "--json", "--frame", str(-len(full) - 1), hall]).exit_code == 2

@@ -11,7 +11,7 @@ from typing import BinaryIO, TextIO
 import numpy as np
 
 from ..classify import D3DState, check_d3d, check_d3d_state, check_hardware_slots
-from ..errors import InputError, input_error
+from ..errors import InputError, OnError, input_error
 from ..schemas import Capture, Diagnostic, Frame
 from .jsonout import JsonWriter
 from .stream import CaptureParser, FrameData
@@ -25,7 +25,7 @@ __all__ = [
 class FrameStream:
     """Frames of one capture as they are read, classified; diagnostics as they come."""
 
-    def __init__(self, stream: BinaryIO, source: str, on_error: str = "collect", bulk: bool = True) -> None:
+    def __init__(self, stream: BinaryIO, source: str, on_error: OnError | str = OnError.COLLECT, bulk: bool = True) -> None:
         self.stream = stream
         self.source = source
         self.parser = CaptureParser(source, on_error=on_error, bulk=bulk)
@@ -139,7 +139,7 @@ def to_model(frame: FrameData) -> Frame:
     return frame.model(lights)
 
 
-def open_capture(path: str | Path, on_error: str = "collect") -> FrameStream:
+def open_capture(path: str | Path, on_error: OnError | str = OnError.COLLECT) -> FrameStream:
     """A FrameStream over a file, or standard input for "-"."""
     if str(path) == "-":
         return FrameStream(sys.stdin.buffer, "<stdin>", on_error)
@@ -151,7 +151,7 @@ def open_capture(path: str | Path, on_error: str = "collect") -> FrameStream:
     return FrameStream(handle, str(path), on_error)
 
 
-def read_capture(path: str | Path, on_error: str = "collect") -> Capture:
+def read_capture(path: str | Path, on_error: OnError | str = OnError.COLLECT) -> Capture:
     """The whole capture: every frame, every diagnostic."""
     fs = open_capture(path, on_error)
     try:
@@ -164,7 +164,7 @@ def read_capture(path: str | Path, on_error: str = "collect") -> Capture:
     return capture_of(fs, frames)
 
 
-def read_text(text: str | bytes, source: str = "<text>", on_error: str = "collect") -> Capture:
+def read_text(text: str | bytes, source: str = "<text>", on_error: OnError | str = OnError.COLLECT) -> Capture:
     data = text.encode("utf-8") if isinstance(text, str) else text
     fs = FrameStream(io.BytesIO(data), source, on_error)
     return capture_of(fs, list(fs))

@@ -34,7 +34,8 @@ _TEMPLATE_CACHE = 4096
 class JsonWriter:
     """Writes one capture document to `out` a frame at a time.
 
-    ``frame`` keeps only the frame of that index (``parse --json --frame N``).
+    ``frame`` keeps only the frame of that index (``parse --json --frame N``); a negative
+    one counts from the end, holding that many frames' text until the end.
     """
 
     out: TextIO
@@ -45,6 +46,7 @@ class JsonWriter:
     lights_written: int = 0
     _open: bool = False
     _templates: dict[bytes, tuple[str, str]] = field(default_factory=dict)
+    _last: list[tuple[str, int]] = field(default_factory=list)
 
     def start(self, encoding: str) -> None:
         if not self._open:
@@ -54,21 +56,32 @@ class JsonWriter:
     def frames(self, frames: Iterable[FrameData], encoding: str) -> None:
         frames = list(frames)
         self.frames_seen += len(frames)
-        if self.frame is not None:
+        if self.frame is not None and self.frame >= 0:
             frames = [f for f in frames if f.index == self.frame]
         if not frames:
             return
         self.start(encoding)
         texts = self._batch_lights(frames)
         for frame, lights in zip(frames, texts):
-            if self.frames_written:
-                self.out.write(",")
-            self.out.write(self.frame_json(frame, lights))
-            self.frames_written += 1
-            self.lights_written += len(lights)
+            text = self.frame_json(frame, lights)
+            if self.frame is not None and self.frame < 0:
+                # counted from the end: only the last -frame frames are kept until the end
+                self._last.append((text, len(lights)))
+                del self._last[: max(0, len(self._last) + self.frame)]
+                continue
+            self._write_frame(text, len(lights))
+
+    def _write_frame(self, text: str, lights: int) -> None:
+        if self.frames_written:
+            self.out.write(",")
+        self.out.write(text)
+        self.frames_written += 1
+        self.lights_written += lights
 
     def finish(self, encoding: str, lines: int, diagnostics: list) -> None:
         self.start(encoding)
+        if self.frame is not None and self.frame < 0 and len(self._last) == -self.frame:
+            self._write_frame(*self._last[0])
         parts = ",".join(d.model_dump_json() for d in diagnostics)
         self.out.write(f'],"lines":{lines},"diagnostics":[{parts}]}}')
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import layouts
-from ..errors import CaptureError
+from ..errors import CaptureError, OnError
 from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement, Vertex, build
 from . import expr
 from .dt import BulkReader, DtDump
@@ -121,14 +121,17 @@ class _FrameBuilder:
 class CaptureParser:
     """Feed text, get frames. Diagnostics accumulate in `diagnostics`.
 
-    ``on_error="raise"`` stops at the first error with a :class:`CaptureError`.
+    ``on_error=OnError.RAISE`` stops at the first error with a :class:`CaptureError` that
+    carries the diagnostics found until then.
     ``bulk=False`` reads every dt line by the careful path (the reference the bulk path is
     tested against: both give the same frames and diagnostics).
     """
 
-    def __init__(self, source: str = "<stdin>", on_error: str = "collect", bulk: bool = True) -> None:
+    def __init__(
+        self, source: str = "<stdin>", on_error: OnError | str = OnError.COLLECT, bulk: bool = True
+    ) -> None:
         self.source = source
-        self.on_error = on_error
+        self.on_error = OnError.of(on_error)
         self.diagnostics: list[Diagnostic] = []
         self.lines = 0
         self.frames_emitted = 0
@@ -150,8 +153,8 @@ class CaptureParser:
     # -- reporting -----------------------------------------------------------------------
     def report(self, diagnostic: Diagnostic) -> None:
         self.keep(diagnostic)
-        if self.on_error == "raise" and diagnostic.severity == "error":
-            raise CaptureError(self.source, diagnostic.line, diagnostic.message)
+        if self.on_error is OnError.RAISE and diagnostic.severity == "error":
+            raise CaptureError(self.source, diagnostic.line, diagnostic.message, self.diagnostics)
 
     def keep(self, diagnostic: Diagnostic) -> None:
         """Keep a diagnostic; past MAX_DIAGNOSTICS only count it, by severity and code, so
