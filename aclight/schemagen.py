@@ -13,8 +13,10 @@ NON_FINITE = ["NaN", "Infinity", "-Infinity"]
 
 
 class _Schema(GenerateJsonSchema):
-    """Pydantic's schema, except that a float of a model that writes NaN and infinity as
-    strings says so: a capture with a NaN light is a valid document."""
+    """Pydantic's schema, except that a float says it may be "NaN", "Infinity" or
+    "-Infinity" (every document model writes them so, ``ser_json_inf_nan="strings"``) unless
+    the field refuses them (the scene file's numbers): a capture with a NaN light is a
+    valid document."""
 
     def float_schema(self, schema):
         number = super().float_schema(schema)
@@ -32,8 +34,6 @@ def schema_files() -> dict[str, str]:
 
     files = {}
     for name, model in {**SCHEMA_MODELS, "scene": SceneFile, **CONTRACTS}.items():
-        config = model.model_config.get("ser_json_inf_nan")
-        generator = _Schema if config == "strings" else GenerateJsonSchema
-        schema = model.model_json_schema(mode="serialization", schema_generator=generator)
+        schema = model.model_json_schema(mode="serialization", schema_generator=_Schema)
         files[f"{name}.schema.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
     return files
