@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -328,6 +329,7 @@ class BulkReader:
         self._newlines: np.ndarray | None = None
         self._words: np.ndarray | None = None
         self._raw = b""
+        self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
 
     def begin(self, text: str) -> None:
@@ -438,11 +440,20 @@ class BulkReader:
             raw = self._raw
             spans = zip(vs[ok].ravel().tolist(), ve[ok].ravel().tolist())
             texts = [raw[a:b] for a, b in spans]
-            try:
-                if b"".join(texts).translate(None, _FLOAT_CHARS):
-                    raise ValueError("a byte outside the float grammar's")
-                parsed = np.array(list(map(float, texts)), np.float64)
-            except ValueError:  # find the blocks at fault, text by text
+            parsed = None
+            if not b"".join(texts).translate(None, _FLOAT_CHARS):  # no blank inside a text
+                joined = b" ".join(texts)
+                # Within these bytes strtod accepts what float() does, no more; a text it
+                # accepts only in part stops the run (an error, or a short count).
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", DeprecationWarning)
+                        parsed = np.fromstring(joined, np.float64, sep=" ")
+                except ValueError:
+                    parsed = None
+                if parsed is not None and len(parsed) != len(texts):
+                    parsed = None
+            if parsed is None:  # find the blocks at fault, text by text
                 parsed = np.array([_grammar_float(t) for t in texts], np.float64)
             floats[ok] = parsed.reshape(-1, nf)
             with np.errstate(invalid="ignore"):
@@ -451,26 +462,32 @@ class BulkReader:
         good = np.flatnonzero(ok)
         if not len(good):
             return
-        rows = floats[good].tolist()
         if len(plan.int_rows):
             # every int text of every good block in one list, then one range check
             begin = (begins[good][:, plan.int_rows] + plan.key_len[plan.int_rows]).ravel().tolist()
             end = ends[good][:, plan.int_rows].ravel().tolist()
-            ints = list(map(parse_int, [text[a:b] for a, b in zip(begin, end)]))
+            cache = self._ints
+            ints = [cache[t] if t in cache else self._int(t) for t in [text[a:b] for a, b in zip(begin, end)]]
             width = len(plan.int_rows)
             if None in ints or not plan.ints_fit(ints):
-                per_block = [ints[i : i + width] for i in range(0, len(ints), width)]
-                fits = [None not in v and all(lo <= x <= hi for x, (lo, hi) in zip(v, plan.int_ranges))
-                        for v in per_block]
-            else:
-                per_block = [ints[i : i + width] for i in range(0, len(ints), width)]
-                fits = None
-            for j, b in enumerate(good.tolist()):
-                if fits is None or fits[j]:  # else the careful path names what is wrong
-                    values[ks[b]] = rows[j] + per_block[j]
+                fits = [None not in ints[i : i + width] and all(
+                    lo <= x <= hi for x, (lo, hi) in zip(ints[i : i + width], plan.int_ranges))
+                    for i in range(0, len(ints), width)]
+                keep = np.array(fits, bool)
+                good, ints = good[keep], [v for v, f in zip(ints, np.repeat(keep, width)) if f]
+            block_values = np.concatenate(
+                [floats[good], np.array(ints, np.float64).reshape(len(good), width)], axis=1
+            )
         else:
-            for j, b in enumerate(good.tolist()):
-                values[ks[b]] = rows[j]
+            block_values = floats[good]
+        for j, b in enumerate(good.tolist()):
+            values[ks[b]] = block_values[j]
+
+    def _int(self, text: str) -> int | None:
+        value = parse_int(text)
+        if len(self._ints) < 4096:  # a capture has a few dozen distinct int texts
+            self._ints[text] = value
+        return value
 
 
 def _grammar_float(text: bytes) -> float:
