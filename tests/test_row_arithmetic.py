@@ -7,12 +7,12 @@ missing (not shifted into the next field or light), and that every other light i
 bit-identical to the clean parse.
 """
 
-import math
+import io
 import struct
 
 from conftest import FIXTURES
 
-from aclight.parse import read_text
+from aclight.parse import FrameStream, capture_of, read_text
 
 DD = (FIXTURES / "dd-rows.log").read_text(encoding="utf-8")
 DQ = (FIXTURES / "dq-rows.log").read_text(encoding="utf-8")
@@ -146,3 +146,16 @@ def test_script_warnings_are_diagnostics():
     found = [d for d in capture.diagnostics if d.code == "script-warning"]
     assert found and found[0].severity == "warning"
     assert found[0].message == "num_static_lights 0000007b read, 60 dumped"
+
+
+def test_a_dump_cut_short_at_the_end_of_the_log_is_read_without_a_crash():
+    # a block of a known shape whose last line is shorter than that line's key, at the
+    # very end of the text: the bulk reader's key check read past the end of its buffer
+    lines = DT.split("\n")
+    first = next(i for i, l in enumerate(lines) if "acclient!RenderLight" in l)
+    dump = lines[first : first + 12]
+    cut = dump[:-1] + [dump[-1][:9]]
+    text = "\n".join(dump + cut) + "\n"
+    fast = FrameStream(io.BytesIO(text.encode()), "<t>")
+    slow = FrameStream(io.BytesIO(text.encode()), "<t>", bulk=False)
+    assert capture_of(fast, list(fast)) == capture_of(slow, list(slow))

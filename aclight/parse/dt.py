@@ -33,6 +33,9 @@ _UNREADABLE = re.compile(r"\?\?+\Z")
 
 MAX_SHAPES = 16
 """Block shapes remembered for the bulk path (a capture has two or three)."""
+MAX_KEY = 240
+"""The longest fixed text of a line a shape may have (cdb's are under 80 characters)."""
+_PAD = MAX_KEY + 16
 
 # Bytes a float value may hold in the bulk path. Within them float() accepts exactly
 # FLOAT_GRAMMAR (no spaces, underscores, NaN words or other scripts' digits), so the bulk
@@ -278,6 +281,8 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
             int_ranges.append(INT_RANGES[kind])
     if not float_rows:
         return None  # nothing worth the fast path
+    if max(len(k) for k in fixed) > MAX_KEY:
+        return None
     lengths = np.array([len(k) for k in fixed], np.int64)
     words, masks, word_row, word_col = [], [], [], []
     for row, key in enumerate(fixed):
@@ -383,7 +388,8 @@ class BulkReader:
             return
         held, self._held = self._held, []
         if self._buf is None:
-            raw = self._raw = self._text.encode("ascii") + bytes(8)  # 8 more: whole words
+            # zeros past the end: a key read past a short last line meets bytes no key has
+            raw = self._raw = self._text.encode("ascii") + bytes(_PAD)
             self._buf = np.frombuffer(raw, np.uint8)
             self._newlines = np.flatnonzero(self._buf == 10)
             # the 8 bytes from every offset, as one little-endian word: keys compare 8 at once
