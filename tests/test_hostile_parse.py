@@ -256,6 +256,10 @@ def test_case5_60kb_lines_under_the_limit_are_parsed_in_linear_time(space):
     cap = parse(dt_capture(careful=True, intensity="5" + run + "5"))
     assert [d.code for d in cap.diagnostics] == ["not-a-number"]
     cap = parse("0:000> dd 008673a4 L1\n008673a4  00000001" + run + "x\n")
+    # two values where L1 asked for one: the row is damaged, said, and its word not used
+    assert [d.code for d in cap.diagnostics] == ["bad-row", "damaged"]
+    assert "running past 008673a8" in cap.diagnostics[0].message
+    cap = parse("0:000> dd 008673a4 L1\n008673a4  00000001" + run + "\n")
     assert cap.frames[0].num_static_lights == 1
 
 

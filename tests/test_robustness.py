@@ -265,6 +265,8 @@ def line_edits(draw, lines: list[str]) -> list[str]:
             j = min(n, i + draw(st.integers(1, 30)))
             lines[j:j] = lines[i:j] * draw(st.integers(1, 3))
         elif op == "shuffle":
+            if n < 2:  # edits before this one may leave a single line
+                continue
             j = min(n, i + draw(st.integers(2, n)))
             seg = lines[i:j]
             random.Random(draw(st.integers(0, 2**32 - 1))).shuffle(seg)

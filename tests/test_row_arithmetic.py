@@ -159,3 +159,17 @@ def test_a_dump_cut_short_at_the_end_of_the_log_is_read_without_a_crash():
     fast = FrameStream(io.BytesIO(text.encode()), "<t>")
     slow = FrameStream(io.BytesIO(text.encode()), "<t>", bulk=False)
     assert capture_of(fast, list(fast)) == capture_of(slow, list(slow))
+
+
+def test_a_value_split_in_the_last_row_of_a_dump_does_not_land_on_the_next_light():
+    # dd 008673a8 L37 ends in a row of three dwords: a form feed splitting one of them
+    # makes four, which a row may hold, but the fourth lies past what the command asked
+    # for: the next light's D3DLIGHT9 Type
+    lines = DD.split("\n")
+    k = next(i for i, l in enumerate(lines) if l.startswith("00867478"))
+    address, *words = lines[k].split()
+    assert len(words) == 3
+    words[0] = words[0][:4] + "\f" + words[0][4:]
+    bad = replace_line(DD, "00867478", f"{address}  {' '.join(words)}")
+    capture, _ = assert_only(DD, bad, ("static", 0), "bad-row")
+    assert any("running past 00867484" in d.message for d in capture.diagnostics)

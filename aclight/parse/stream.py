@@ -146,6 +146,7 @@ class CaptureParser:
         self._dt: DtDump | None = None
         self._memory: str | None = None
         self._columns: int | None = None
+        self._extent: tuple[int, int] | None = None
         self._bulk = BulkReader(enabled=bulk)
         self._unlisted: dict[tuple[str, str], int] = {}
         self._binary_lines = 0
@@ -317,7 +318,7 @@ class CaptureParser:
         else:
             self._last_command = text
         self._dt = None
-        resumes, dumps, self._memory, self._columns = _analyse_command(text)
+        resumes, dumps, self._memory, self._columns, self._extent = _analyse_command(text)
         if resumes:
             self._boundary(None, line)
         self._pending = list(dumps)
@@ -349,17 +350,25 @@ class CaptureParser:
         image = self._frame.image
         unit = 8 if kind == "qword" else 4
         per_row = (self._columns if self._memory else None) or ROW_VALUES[kind]
-        if len(tokens) > per_row:
+        extent = self._extent if self._memory else None
+        past = extent is not None and extent[0] <= address < extent[1] < address + unit * len(tokens)
+        if len(tokens) > per_row or past:
             # a token split in two (a form feed, a stray space) or one too many: where each
             # value belongs is lost, so the row's own words are read as unreadable and
             # nothing is written past them (into the next field or light)
             words = per_row * unit // 4
+            if extent is not None and extent[0] <= address < extent[1]:
+                words = min(words, (extent[1] - address) // 4)
             first = (address - layouts.WORLD_LIGHTS_ADDRESS) // 4
             for index in range(first, first + words):
                 image.put_damaged(index, line)
             where = _light_label(address)
-            msg = (f"{kind} row at {address:08x}{where} has {len(tokens)} values where its"
-                   f" command prints {per_row} a row: its values cannot be placed, so none is used")
+            if len(tokens) > per_row:
+                said = f"where its command prints {per_row} a row"
+            else:
+                said = f"running past {extent[1]:08x}, the end of what its command asked for"
+            msg = (f"{kind} row at {address:08x}{where} has {len(tokens)} values {said}:"
+                   " its values cannot be placed, so none is used")
             self._say(line, "error", "bad-row", msg, _light_ref(address))
             return
         for i, token in enumerate(tokens):
@@ -755,14 +764,44 @@ def _analyse_command(text: str) -> tuple[bool, tuple[str, ...], str | None, int 
     few commands, so the answer is cached."""
     commands = _split_commands(text)
     names = [c.split(None, 1)[0].lower().split("/", 1)[0] for c in commands]
-    memory, columns = None, None
+    memory, columns, extent = None, None, None
+    displays = 0
     for command, name in zip(commands, names):
         if name in _MEMORY_COMMANDS:
             memory, columns = _MEMORY_COMMANDS[name], _columns_option(command)
+            extent = _display_extent(command, memory)
+            displays += 1
         elif name in _OTHER_DISPLAY:
-            memory, columns = "other", None
+            memory, columns, extent = "other", None, None
+    if displays > 1:
+        extent = None  # rows of two displays cannot be told apart by their command
     dumps = tuple(c for c, name in zip(commands, names) if name == "dt")
-    return bool(names) and names[0] in _RESUME, dumps, memory, columns
+    return bool(names) and names[0] in _RESUME, dumps, memory, columns, extent
+
+
+_UNIT = {"dword": 4, "float": 4, "qword": 8}
+
+
+def _display_extent(command: str, kind: str) -> tuple[int, int] | None:
+    """(first address, address past the last value) a display command with an `L` count
+    asks for (`dd 008673a8 L37`); None when it does not say (or only the process could)."""
+    unit = _UNIT.get(kind)
+    args = [a for a in _split_args(command)[1:]]
+    positional, skip = [], False
+    for arg in args:
+        if skip:
+            skip = False
+        elif arg.startswith("/"):
+            skip = arg.lower() == "/c"  # "/c 8": the width follows
+        else:
+            positional.append(arg)
+    if unit is None or len(positional) != 2 or positional[1][:1] not in "lL":
+        return None
+    start = expr.evaluate(positional[0])
+    count = expr.evaluate(positional[1][1:].lstrip("?"))
+    if start is None or count is None:
+        return None
+    return start, start + unit * count
 
 
 def _columns_option(command: str) -> int | None:
