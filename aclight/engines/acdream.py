@@ -20,9 +20,13 @@ import numpy as np
 
 from aclight.schemas import slot_label
 
+from aclight import physics as ph
+
+from . import model as mo
 from .base import (
     DEFAULT_OPTIONS,
     LIGHT_DIRECTIONAL,
+    LIGHT_SPOT,
     MAX_LIGHTS,
     VIEWER_LIGHT_COLOR,
     VIEWER_LIGHT_INTENSITY,
@@ -36,11 +40,9 @@ from .base import (
     LightSetFamily,
     Options,
     VertexArrays,
-    ambient_as_byte,
-    unit_normals,
-    vertex_diagnostics,
+    VertexDiagnostics,
 )
-from .terms import bake_point, bounding_sphere, cone_gate, hardware_point, light_reach, select_nearest, sun_term
+from .terms import bounding_sphere, light_reach, select_nearest
 
 NAME = "acdream"
 
@@ -53,8 +55,7 @@ POOL_STATIC = 40
 OWN_SET_LIMIT = 47
 """§6: `SelectForCell` binds every pool index, at most 47 (the shell buffer's stride)."""
 
-DYNAMIC_MIN_DISTANCE = 1e-3
-"""§5: acdream divides a dynamic light by max(d, 10⁻³ m)."""
+DYNAMIC_MIN_DISTANCE = ph.DYNAMIC_MIN_DISTANCE
 
 OBJECT_RADIUS_STATIC = 0.4
 OBJECT_RADIUS_DYNAMIC = 1.5
@@ -215,6 +216,75 @@ def _fix(options: Options, n: int, default: bool) -> bool:
     return default if value is None else bool(value)
 
 
+def acdream_sets(
+    positions: FloatArray, lights: LightArrays, options: Options, defaults: tuple[bool, bool, bool, bool],
+) -> tuple[tuple[LightSet, ...], tuple[str, ...], tuple[bool, bool, bool, bool]]:
+    """The light sets the shell may read (§6), the members that could not be built, and the
+    four Fix D switches resolved: ``options.bound_set`` when imported (§10); else with D-2
+    fixed the shell's own set (``own_set``); else the D-2 family (``d2_family``), or the one
+    member ``options.leak`` pins."""
+    fixes = tuple(_fix(options, n, d) for n, d in zip((1, 2, 3, 4), defaults))
+    pool = acdream_pool(lights, options.viewer_light)
+    notes: tuple[str, ...] = ()
+    if options.bound_set is not None:
+        bad = [r for r in options.bound_set if r >= len(lights)]
+        if bad:
+            raise EngineInputError(f"Options.bound_set names light row {bad[0]}, past the {len(lights)} lights")
+        sets: tuple[LightSet, ...] = (LightSet("imported", options.bound_set, "the set acdream bound (imported)"),)
+    elif fixes[1]:
+        sets = (own_set(pool, lights, positions, options.fixd_set),)
+    else:
+        sets, notes = d2_family(pool, lights, positions, options.leak_point)
+        if options.leak is not None:
+            names = [s.name for s in sets]
+            if options.leak not in names:
+                from aclight.errors import ChoiceError
+
+                raise ChoiceError("D-2 member", options.leak, names)
+            sets = (sets[names.index(options.leak)],)
+    return sets, notes, fixes  # type: ignore[return-value]
+
+
+def set_counts(sets: tuple[LightSet, ...], n_lights: int) -> FloatArray:
+    """(M, L) how many entries of each set hold light row l."""
+    counts = np.zeros((len(sets), n_lights))
+    for m, s in enumerate(sets):
+        for r in s.entries:
+            if r != EMPTY:
+                counts[m, r] += 1.0
+    return counts
+
+
+def acdream_model(
+    positions: FloatArray, lights: LightArrays, env: Environment, options: Options = DEFAULT_OPTIONS,
+    *, name: str = NAME, defaults: tuple[bool, bool, bool, bool] = (False, False, True, False),
+    sets: tuple[LightSet, ...] | None = None, fixes: tuple[bool, bool, bool, bool] | None = None,
+) -> mo.Model:
+    """acdream's shader on the EnvCell shell (§5) as a model: every light of any member's set
+    in row order (static: the bake's term with N̂, the wrap in ENVCELL mode, max(0, N̂·D)
+    with D-3; dynamic: the hardware term over max(d, 10⁻³); a spot of either kind also passes
+    the cone test), each member's light sum weighted by its counts, min(Σ, 1) with Fix D-1,
+    the sun with D-4 (when the capture marks it valid), then min(lit, 1)."""
+    if sets is None or fixes is None:
+        sets, _, fixes = acdream_sets(positions, lights, options, defaults)
+    fix_d1, _, fix_d3, fix_d4 = fixes
+    counts = set_counts(sets, len(lights))
+    used_rows = np.flatnonzero(counts.any(axis=0))
+    rows = used_rows[lights.type[used_rows] != LIGHT_DIRECTIONAL].astype(np.int64)
+    dynamic = lights.is_dynamic[rows]
+    form = np.where(dynamic, mo.FORM_HARDWARE_POINT, mo.FORM_BAKE_POINT)
+    ambient = ph.ambient_byte(env.ambient) if options.ambient_byte else env.ambient
+    sun = (env.sunlight, env.sunlight_color) if (not fix_d4 and env.sunlight_valid) else None
+    return mo.build(
+        name, [(rows, form, False, True, 1.0)], lights=lights, weights_of=lambda r: counts[:, r],
+        cone=lights.type[rows] == LIGHT_SPOT, wrap=np.full(rows.size, fix_d3),
+        min_distance=np.where(dynamic, ph.DYNAMIC_MIN_DISTANCE, 0.0),
+        members=tuple(s.name for s in sets), sources=tuple(s.source for s in sets),
+        cap=mo.CAP_MIN1 if fix_d1 else None, quantize=False, ambient=np.asarray(ambient, np.float64),
+        sun=sun, ambient_first=True, final=mo.FINAL_MIN1, zero_normal_nan=True,
+    )
+
+
 def acdream_lighting(
     vertices: VertexArrays,
     lights: LightArrays,
@@ -233,88 +303,46 @@ def acdream_lighting(
         lit = A + sun + min(Σ_{k∈S} p_k, 1)       (D-1 fixed)
         on screen: min(interpolated lit, 1) per fragment (§8)
 
-    p_k, static: the bake's term (§2 steps 1-7) with N̂, the wrap in ENVCELL mode and
-    max(0, N̂·D) with D-3 (OBJECT mode); dynamic: c·I·max(0, N̂·L̂)/max(d, 10⁻³) within
-    1.5·F, no cap; a spot of either kind also passes the cone test. sun: with D-4 only,
-    sunlight_color·max(0, N̂·sunlight) when the capture marks the sun valid.
-    S: ``options.bound_set`` when imported (§10); else with D-2 fixed the shell's own set
-    (``own_set``); else the D-2 family (``d2_family``), every member evaluated, or the one
-    ``options.leak`` pins.
+    p_k: see ``acdream_model``. S: see ``acdream_sets``; with the D-2 family every member is
+    evaluated.
 
     A zero normal makes N̂ undefined: that vertex's lit and colour are NaN (reported in
     the diagnostics, never replaced). Choices where §5 is silent: terms are taken in
-    landblock space (they are rigid-invariant, so this changes only rounding); a dynamic
-    light exactly on a vertex adds 0 (its direction is undefined) and is counted; A is
-    the captured ambient as a float uniform (``options.ambient_byte`` rounds it).
+    landblock space (they are rigid-invariant, so this changes only rounding) and summed in
+    row order, each times its count; a dynamic light exactly on a vertex adds 0 (its
+    direction is undefined) and is counted; A is the captured ambient as a float uniform
+    (``options.ambient_byte`` rounds it).
     """
-    fix_d1, fix_d2, fix_d3, fix_d4 = (_fix(options, n, d) for n, d in zip((1, 2, 3, 4), defaults))
     positions = vertices.positions
-    n_hat, zero_normal = unit_normals(vertices.normals)
-    undefined = zero_normal | ~vertices.finite
-    pool = acdream_pool(lights, options.viewer_light)
+    sets, notes, fixes = acdream_sets(positions, lights, options, defaults)
+    fix_d1, fix_d2 = fixes[0], fixes[1]
+    model = acdream_model(positions, lights, env, options, name=name, sets=sets, fixes=fixes)
+    t = vertices.transform
+    fr = mo.frames_of(positions, vertices.normals, t.rotation, t.origin)
+    d = mo.dense(model, lights, fr, t.rotation, t.origin)
+    undefined = fr.zero | ~fr.finite
+    counts = set_counts(sets, len(lights))
 
-    notes: tuple[str, ...] = ()
-    if options.bound_set is not None:
-        bad = [r for r in options.bound_set if r >= len(lights)]
-        if bad:
-            raise EngineInputError(f"Options.bound_set names light row {bad[0]}, past the {len(lights)} lights")
-        sets: tuple[LightSet, ...] = (LightSet("imported", options.bound_set, "the set acdream bound (imported)"),)
-    elif fix_d2:
-        sets = (own_set(pool, lights, positions, options.fixd_set),)
-    else:
-        sets, notes = d2_family(pool, lights, positions, options.leak_point)
-        if options.leak is not None:
-            names = [s.name for s in sets]
-            if options.leak not in names:
-                from aclight.errors import ChoiceError
-
-                raise ChoiceError("D-2 member", options.leak, names)
-            sets = (sets[names.index(options.leak)],)
-
-    counts = np.zeros((len(sets), len(lights)))
-    for m, s in enumerate(sets):
-        for r in s.entries:
-            if r != EMPTY:
-                counts[m, r] += 1.0
-    used_rows = np.flatnonzero(counts.any(axis=0))
-
-    terms = np.zeros((len(positions), len(lights), 3))
-    d_zero = np.zeros(len(positions), dtype=np.int64)
-    static_rows = used_rows[~lights.is_dynamic[used_rows] & (lights.type[used_rows] != LIGHT_DIRECTIONAL)]
-    dynamic_rows = used_rows[lights.is_dynamic[used_rows] & (lights.type[used_rows] != LIGHT_DIRECTIONAL)]
-    if static_rows.size:
-        terms[:, static_rows] = bake_point(
-            positions, n_hat, lights.position[static_rows], lights.color[static_rows],
-            lights.intensity[static_rows], lights.falloff[static_rows], wrap=fix_d3,
-        ) * cone_gate(positions, lights, static_rows)[:, :, None]
-    if dynamic_rows.size:
-        term, d_zero = hardware_point(
-            positions, n_hat, ~zero_normal, lights.position[dynamic_rows], lights.color[dynamic_rows],
-            lights.intensity[dynamic_rows], lights.falloff[dynamic_rows], min_distance=DYNAMIC_MIN_DISTANCE,
-        )
-        terms[:, dynamic_rows] = term * cone_gate(positions, lights, dynamic_rows)[:, :, None]
+    n = len(positions)
+    terms = np.zeros((n, len(lights), 3))
+    terms[:, model.rows] = np.transpose(d.terms, (2, 1, 0))
     with np.errstate(invalid="ignore"):
         terms[undefined] = np.nan
-
-    light_sums = np.einsum("ml,vlc->mvc", counts, terms)  # (M, V, 3)
-    used = np.minimum(light_sums, 1.0) if fix_d1 else light_sums
-    ambient = ambient_as_byte(env.ambient) if options.ambient_byte else env.ambient
-    take_sun = not fix_d4 and env.sunlight_valid
-    sun = sun_term(n_hat, env.sunlight_color, env.sunlight) if take_sun else np.zeros((len(positions), 3))
+    light_sums = np.transpose(d.sums, (0, 2, 1)).copy()
+    used = d.used.copy()
+    lits = d.total
+    sun = mo.sun_of(model, fr)
     sun[undefined] = np.nan
-    lits = ambient[None, None, :] + sun[None, :, :] + used
-    lits[:, undefined] = np.nan
 
     first = sets[0]
     lit = lits[0].copy()
     color = np.minimum(lit, 1.0)
-    in_sum = counts[0] > 0
     order = [r for r in dict.fromkeys(first.entries) if r != EMPTY]
     family = None
     if not fix_d2 and options.bound_set is None and options.leak is None:
         family = LightSetFamily(
             bug="D-2", members=tuple(s.name for s in sets), sources=tuple(s.source for s in sets),
-            counts=counts, lit=lits, terms=terms, notes=notes,
+            counts=counts, lit=np.array(lits), terms=terms, notes=notes,
         )
     leak_point = None
     if first.name == "point" and options.leak_point is not None:
@@ -326,14 +354,14 @@ def acdream_lighting(
         lit=lit,
         fragment_clamp=True,
         contributions=counts[0][None, :, None] * terms,
-        in_light_sum=in_sum,
+        in_light_sum=counts[0] > 0,
         light_sum=light_sums[0],
         light_sum_used=used[0].copy(),
         light_sum_cap="min(Σp, 1) per vertex (Fix D-1)" if fix_d1 else None,
-        ambient_term=ambient,
+        ambient_term=model.ambient,
         sun_term=sun,
         light_set=np.array(order, dtype=np.int64),
-        diagnostics=vertex_diagnostics(vertices, zero_normal, d_zero, color),
+        diagnostics=VertexDiagnostics(fr.zero, d.d_zero, ~fr.finite, np.isnan(color).any(axis=1)),
         ignored_lights=np.zeros(0, dtype=np.int64),
         leak_point=leak_point,
         leak_source=None if fix_d2 and options.bound_set is None else first.source,

@@ -34,11 +34,7 @@ LIGHT_SPOT = 2
 LIGHT_TYPE_CODES = {"point": LIGHT_POINT, "directional": LIGHT_DIRECTIONAL, "spot": LIGHT_SPOT}
 """LIGHTINFO.type as the client numbers it (§2)."""
 
-BAKE_RANGE_PER_FALLOFF = 1.3
-"""§2: the bake's range R = 1.3·F (also acdream's static reach in selection, §5)."""
-
-HARDWARE_RANGE_PER_FALLOFF = 1.5
-"""§3: a configured D3D light's Range = 1.5·F (also acdream's dynamic reach, §5)."""
+from aclight.physics import BAKE_RANGE_PER_FALLOFF, HARDWARE_RANGE_PER_FALLOFF  # noqa: E402
 
 MAX_LIGHTS = 8
 """§3/§5: D3D9 fixed-function slots, and acdream's per-object light set."""
@@ -665,8 +661,10 @@ def unit_normals(normals: FloatArray) -> tuple[FloatArray, BoolArray]:
 
 
 def ambient_as_byte(ambient: FloatArray) -> FloatArray:
-    """§4: A rounded to a byte, trunc(255·A + 0.5)/255 (D3DCOLOR_COLORVALUE's rounding)."""
-    return np.trunc(255.0 * ambient + 0.5) / 255.0
+    """§4: A rounded to a byte (``aclight.physics.ambient_byte``)."""
+    from aclight.physics import ambient_byte
+
+    return ambient_byte(ambient)
 
 
 def vertex_diagnostics(

@@ -4,20 +4,37 @@ from __future__ import annotations
 
 import numpy as np
 
+from aclight import physics as ph
+
+from . import model as mo
 from .base import (
     DEFAULT_OPTIONS,
+    LIGHT_SPOT,
     EngineResult,
     Environment,
+    FloatArray,
     LightArrays,
     Options,
     VertexArrays,
-    ambient_as_byte,
-    unit_normals,
-    vertex_diagnostics,
+    VertexDiagnostics,
 )
-from .terms import hardware_terms
+from .retail import contributions_of
 
 NAME = "d3d-naive"
+
+
+def d3d_model(positions: FloatArray, lights: LightArrays, env: Environment,
+              options: Options = DEFAULT_OPTIONS) -> mo.Model:
+    """Every light, static and dynamic, through the D3D hardware form (§3), points then
+    directional lights, each in capture order, plus A, saturated per vertex (§7)."""
+    every = np.arange(len(lights), dtype=np.int64)
+    rows, forms = mo.entries(every, lights, cell_frame=False, point_form=mo.FORM_HARDWARE_POINT, directional=True)
+    ambient = ph.ambient_byte(env.ambient) if options.ambient_byte in (None, True) else env.ambient
+    return mo.build(
+        NAME, [(rows, forms, False, True, 1.0)], lights=lights, members=("every light",),
+        sources=("every light through the hardware form",), cap=None, quantize=False, ambient=ambient,
+        sun=None, ambient_first=True, final=mo.FINAL_SATURATE, ignored=every[lights.type == LIGHT_SPOT],
+    )
 
 
 def d3d_naive(
@@ -37,30 +54,27 @@ def d3d_naive(
     - a directional light takes D3D's directional form c·I·max(0, N̂·ĥ); a spot light adds 0
       and is listed in ``ignored_lights`` (§3 describes the point light only).
     """
-    n_hat, zero_normal = unit_normals(vertices.normals)
-    rows = np.arange(len(lights), dtype=np.int64)
-    contributions, d_zero, ignored = hardware_terms(vertices.positions, n_hat, ~zero_normal, lights, rows)
-    light_sum = contributions.sum(axis=1)
-    ambient = ambient_as_byte(env.ambient) if options.ambient_byte in (None, True) else env.ambient
-    total = ambient[None, :] + light_sum
-    finite = vertices.finite
-    total[~finite] = np.nan
-    light_sum[~finite] = np.nan
-    color = np.clip(total, 0.0, 1.0)
+    model = d3d_model(vertices.positions, lights, env, options)
+    t = vertices.transform
+    fr = mo.frames_of(vertices.positions, vertices.normals, t.rotation, t.origin)
+    d = mo.dense(model, lights, fr, t.rotation, t.origin)
+    light_sum = d.sums[0].T.copy()
+    light_sum[~fr.finite] = np.nan
+    color = d.color[0]
     return EngineResult(
         engine=NAME,
         color=color,
-        total=total,
+        total=d.total[0],
         lit=None,
         fragment_clamp=False,
-        contributions=contributions,
+        contributions=contributions_of(model, d, len(lights)),
         in_light_sum=np.ones(len(lights), dtype=bool),
         light_sum=light_sum,
         light_sum_used=light_sum.copy(),
         light_sum_cap=None,
-        ambient_term=ambient,
-        sun_term=np.zeros_like(total),
-        light_set=rows,
-        diagnostics=vertex_diagnostics(vertices, zero_normal, d_zero, color),
-        ignored_lights=ignored,
+        ambient_term=model.ambient,
+        sun_term=np.zeros_like(color),
+        light_set=np.arange(len(lights), dtype=np.int64),
+        diagnostics=VertexDiagnostics(fr.zero, d.d_zero, ~fr.finite, np.isnan(color).any(axis=1)),
+        ignored_lights=model.ignored,
     )

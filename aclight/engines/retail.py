@@ -5,102 +5,108 @@ from __future__ import annotations
 
 import numpy as np
 
+from aclight import physics as ph
+
+from . import model as mo
 from .base import (
     DEFAULT_OPTIONS,
+    LIGHT_SPOT,
     MAX_LIGHTS,
     EngineResult,
     Environment,
+    FloatArray,
     LightArrays,
     Options,
     VertexArrays,
-    ambient_as_byte,
-    unit_normals,
-    vertex_diagnostics,
+    VertexDiagnostics,
 )
-from .terms import bake_terms, hardware_terms
 
 NAME = "retail"
+
+
+def retail_model(positions: FloatArray, lights: LightArrays, env: Environment,
+                 options: Options = DEFAULT_OPTIONS, name: str = NAME) -> mo.Model:
+    """Retail's model (the same for every cell: no per-cell light filter).
+
+    1. Bake (§2), in the cell's frame with the raw authored normal: every light of the
+       static list (retail's pool), point lights by `calc_point_light`, then directional
+       lights by I·(N·dir)⁺·c; spots add nothing. E = clamp(ΣE, 0, 1), stored as the byte
+       trunc(255·E) with ``options.quantize``.
+    2. Hardware (§3), landblock space with N̂: the first 8 dynamic lights in capture order,
+       points then directional, each times m; a dynamic spot adds 0 (``ignored``).
+    3. Final (§4): C = saturate((E + m·A) + m·Σ hardware), A rounded to a byte unless
+       ``options.ambient_byte`` is False, m = ``options.diffuse_val``."""
+    m = options.diffuse_val
+    static = np.flatnonzero(~lights.is_dynamic)
+    slots = np.flatnonzero(lights.is_dynamic)[:MAX_LIGHTS]
+    bake_rows, bake_forms = mo.entries(static, lights, cell_frame=True, point_form=mo.FORM_BAKE_POINT,
+                                       directional=True)
+    hw_rows, hw_forms = mo.entries(slots, lights, cell_frame=False, point_form=mo.FORM_HARDWARE_POINT,
+                                   directional=True)
+    ambient = ph.ambient_byte(env.ambient) if options.ambient_byte in (None, True) else env.ambient
+    return mo.build(
+        name, [(bake_rows, bake_forms, True, True, 1.0), (hw_rows, hw_forms, False, False, m)], lights=lights,
+        members=("retail",), sources=("the static list (bake) and the first 8 dynamic lights (hardware)",),
+        cap=mo.CAP_CLAMP, quantize=options.quantize, ambient=m * ambient, sun=None, ambient_first=False,
+        final=mo.FINAL_SATURATE, ignored=slots[lights.type[slots] == LIGHT_SPOT],
+    )
+
+
+def contributions_of(model: mo.Model, d: mo.Dense, n_lights: int, member: int = 0) -> FloatArray:
+    """(n, L, 3) each light's term as member ``member`` sums it (times its weight), outside
+    entries times their scale; 0 for lights the model does not hold."""
+    n = d.terms.shape[2]
+    out = np.zeros((n, n_lights, 3))
+    factor = np.where(model.in_sum, model.weights[member], model.scale)
+    out[:, model.rows] = np.transpose(d.terms * factor[None, :, None], (2, 1, 0))
+    return out
 
 
 def retail(
     vertices: VertexArrays, lights: LightArrays, env: Environment, options: Options = DEFAULT_OPTIONS
 ) -> EngineResult:
-    """The retail client's indoor vertex colour (before texture).
-
-    1. Bake (§2), in the cell's local frame: every light of the static list (retail's pool,
-       no per-cell filter) moved into the cell frame by the inverse placement, summed from
-       black, each term min(s·c, c) (``terms.bake_point``; directional c·I·(N·dir)⁺; spot 0),
-       with the raw authored normal N. Then E = clamp(ΣE, 0, 1) and, with
-       ``options.quantize``, the stored byte trunc(255·E), read back as byte/255.
-    2. Hardware (§3), in landblock space with N̂: the first 8 dynamic lights in capture
-       order, c·I·max(0, N̂·L̂)/d within 1.5·F; no sun indoors.
-    3. Final (§4): C = saturate(E + m·A + m·Σ hardware), with A rounded to a byte
-       (trunc(255·A + 0.5)/255, unless ``options.ambient_byte`` is False) and
-       m = ``options.diffuse_val``.
-
-    Retail saturates per vertex; the wall mean interpolates C linearly (§8).
+    """The retail client's indoor vertex colour (before texture): ``retail_model`` evaluated
+    at every vertex against every light. Retail saturates per vertex; the wall mean
+    interpolates C linearly (§8).
 
     Departures from the reference, each a choice where it is silent: arithmetic is float64
     (the client's is float32/x87, so a byte at a truncation boundary may differ by one
     step; ``aclight.evaluate.ground_truth`` measures it); a dynamic directional light takes
     D3D's directional form and a dynamic spot light adds 0 (listed in ``ignored_lights``),
-    since §3 describes the point light only.
+    since §3 describes the point light only; the bake sums its point lights, then its
+    directional lights, each in capture order.
     """
-    m = options.diffuse_val
-    transform = vertices.transform
-    finite = vertices.finite
-
-    # §2: the bake runs in the cell's local frame; the light's own rotation is dropped
-    # (only a directional light's heading is carried, turned into the cell frame).
-    local_p = transform.points_to_local(vertices.positions)
-    local_n = transform.vectors_to_local(vertices.normals)
-    static_rows = np.flatnonzero(~lights.is_dynamic)
-    bake = bake_terms(
-        local_p, local_n, lights, static_rows,
-        light_positions=transform.points_to_local(lights.position),
-        heading=transform.vectors_to_local(np.nan_to_num(lights.heading)),
-    )
-    light_sum = bake.sum(axis=1)
-    clamped = np.clip(light_sum, 0.0, 1.0)
-    with np.errstate(invalid="ignore"):
-        bake_bytes = np.trunc(255.0 * clamped)
-    stored = bake_bytes / 255.0 if options.quantize else clamped
-
-    # §3: indoors every dynamic light gets a slot, at most 8: the first 8 in capture order.
-    slot_rows = np.flatnonzero(lights.is_dynamic)[:MAX_LIGHTS]
-    n_hat, zero_normal = unit_normals(vertices.normals)
-    hardware, d_zero, ignored = hardware_terms(vertices.positions, n_hat, ~zero_normal, lights, slot_rows)
-
-    ambient = ambient_as_byte(env.ambient) if options.ambient_byte in (None, True) else env.ambient
-    ambient_term = m * ambient
-    hardware = m * hardware
-    contributions = bake + hardware
-    total = stored + ambient_term[None, :] + hardware.sum(axis=1)
-    total[~finite] = np.nan
-    color = np.clip(total, 0.0, 1.0)
+    model = retail_model(vertices.positions, lights, env, options)
+    t = vertices.transform
+    fr = mo.frames_of(vertices.positions, vertices.normals, t.rotation, t.origin)
+    d = mo.dense(model, lights, fr, t.rotation, t.origin)
+    finite = fr.finite
+    light_sum = d.sums[0].T.copy()
+    stored = d.used[0].copy()
+    bake_bytes = d.byte[0].copy()
     if (~finite).any():
         light_sum[~finite] = np.nan
         stored[~finite] = np.nan
         bake_bytes[~finite] = np.nan
-
-    in_light_sum = ~lights.is_dynamic.copy()
+    color = d.color[0]
+    slot_rows = model.rows[~model.in_sum]
     cap = "clamp to [0, 1], then the byte trunc(255·E)/255" if options.quantize else "clamp to [0, 1]"
     return EngineResult(
         engine=NAME,
         color=color,
-        total=total,
+        total=d.total[0],
         lit=None,
         fragment_clamp=False,
-        contributions=contributions,
-        in_light_sum=in_light_sum,
+        contributions=contributions_of(model, d, len(lights)),
+        in_light_sum=~lights.is_dynamic.copy(),
         light_sum=light_sum,
         light_sum_used=stored,
         light_sum_cap=cap,
-        ambient_term=ambient_term,
-        sun_term=np.zeros_like(total),
-        light_set=np.concatenate([static_rows, slot_rows]).astype(np.int64),
-        diagnostics=vertex_diagnostics(vertices, zero_normal, d_zero, color),
-        ignored_lights=ignored,
+        ambient_term=model.ambient,
+        sun_term=np.zeros_like(color),
+        light_set=np.concatenate([np.flatnonzero(~lights.is_dynamic), slot_rows]).astype(np.int64),
+        diagnostics=VertexDiagnostics(fr.zero, d.d_zero, ~finite, np.isnan(color).any(axis=1)),
+        ignored_lights=model.ignored,
         bake=stored,
         bake_bytes=bake_bytes,
     )
