@@ -136,9 +136,13 @@ def to_local(x, y, z, rotation, origin=None):
     component arrays out, written element by element: the same operations in the same order
     whatever the batch (a BLAS 3 × 3 product may round a row differently per batch size)."""
     if origin is not None:
-        x, y, z = x - origin[0], y - origin[1], z - origin[2]
+        x = x - origin[0]
+        y = y - origin[1]
+        z = z - origin[2]
     r = rotation
-    return tuple(x * r[0, j] + y * r[1, j] + z * r[2, j] for j in range(3))
+    return (x * r[0, 0] + y * r[1, 0] + z * r[2, 0],
+            x * r[0, 1] + y * r[1, 1] + z * r[2, 1],
+            x * r[0, 2] + y * r[1, 2] + z * r[2, 2])
 
 
 def unit_vectors(x, y, z):

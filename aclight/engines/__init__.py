@@ -11,10 +11,12 @@ record; ``get_engine`` validates a name and suggests the closest valid one.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
+from typing import Callable
 
 from aclight.errors import ChoiceError
 
-from .acdream import acdream
+from .acdream import acdream, acdream_model
 from .acdream_fixd import acdream_fixd
 from .base import (
     DEFAULT_OPTIONS,
@@ -36,8 +38,12 @@ from .base import (
     VertexDiagnostics,
     quaternion_matrix,
 )
-from .d3d_naive import d3d_naive
-from .retail import retail
+from .d3d_naive import d3d_model, d3d_naive
+from .model import Model
+from .retail import retail, retail_model
+
+ModelFunction = Callable[..., Model]
+"""``(positions (n, 3), lights, env, options) -> Model``: an engine's model for one cell."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,9 @@ class Engine:
     sections : the reference sections it implements.
     options  : the ``Options`` fields it reads (the others it ignores).
     truth    : True only for the engine that models what retail shows.
+    model    : the engine as a model (``aclight.engines.model``): which lights, which form,
+               which clamp where, for one cell; the methods evaluate it over a scene.
+    per_cell : the model depends on the cell's vertices (acdream's light sets do).
     """
 
     name: str
@@ -58,6 +67,8 @@ class Engine:
     sections: str
     options: frozenset[str]
     truth: bool = False
+    model: ModelFunction | None = None
+    per_cell: bool = False
 
     def __call__(
         self, vertices: VertexArrays, lights: LightArrays, env: Environment, options: Options = DEFAULT_OPTIONS
@@ -74,22 +85,24 @@ ENGINES: dict[str, Engine] = {
     "retail": Engine(
         "retail", retail,
         "retail client: per-light-capped bake + up to 8 hardware lights, saturated per vertex",
-        "§2, §3, §4", frozenset({"diffuse_val", "quantize", "ambient_byte"}), truth=True,
+        "§2, §3, §4", frozenset({"diffuse_val", "quantize", "ambient_byte"}), truth=True, model=retail_model,
     ),
     "acdream": Engine(
         "acdream", acdream,
         "acdream before Fix D: unclamped light sum (D-1), another draw's light set (D-2, a family), sun (D-4)",
-        "§5, §6", _ACDREAM_OPTIONS,
+        "§5, §6", _ACDREAM_OPTIONS, model=partial(acdream_model, name="acdream", defaults=(False, False, True, False)),
+        per_cell=True,
     ),
     "acdream-fixd": Engine(
         "acdream-fixd", acdream_fixd,
         "acdream with Fix D as shipped: the whole pool, ENVCELL mode, no sun, min(Σp, 1)",
         "§5, §6", _ACDREAM_OPTIONS,
+        model=partial(acdream_model, name="acdream-fixd", defaults=(True, True, True, True)), per_cell=True,
     ),
     "d3d-naive": Engine(
         "d3d-naive", d3d_naive,
         "wrong oracle: every light through D3D's 1/d point light, saturated",
-        "§7", frozenset({"ambient_byte"}),
+        "§7", frozenset({"ambient_byte"}), model=d3d_model,
     ),
 }
 """Every engine by registry name, in the order a report lists them."""

@@ -217,12 +217,15 @@ class Params:
             self.heading_ok.astype(np.float64), self.half_angle, self.spot_position]))
 
 
-def params(model: Model, lights: LightArrays, rotation: FloatArray, origin: FloatArray) -> Params:
-    """The model's entries' light parameters for a cell placed at (rotation, origin)."""
+def params(model: Model, lights: LightArrays, rotation: FloatArray | None, origin: FloatArray | None) -> Params:
+    """The model's entries' light parameters for a cell placed at (rotation, origin); with
+    ``rotation`` None, in landblock space (the cell-frame entries' positions and the bake's
+    directional headings not yet turned: the compiled kernel turns them per cell with the
+    same ``physics.to_local``)."""
     rows = model.rows
     lp = lights.position[rows]
     position = lp.copy()
-    local = model.cell_frame
+    local = model.cell_frame if rotation is not None else np.zeros(rows.size, bool)
     if local.any():
         x, y, z = ph.to_local(lp[local, 0], lp[local, 1], lp[local, 2], rotation, origin)
         position[local] = np.column_stack([x, y, z])
@@ -233,8 +236,11 @@ def params(model: Model, lights: LightArrays, rotation: FloatArray, origin: Floa
     ok = np.zeros(rows.size, bool)
     bake_dir = model.form == FORM_BAKE_DIRECTIONAL
     if bake_dir.any():
-        x, y, z = ph.to_local(head[bake_dir, 0], head[bake_dir, 1], head[bake_dir, 2], rotation)
-        heading[bake_dir] = np.column_stack([x, y, z])
+        if rotation is None:
+            heading[bake_dir] = head[bake_dir]
+        else:
+            x, y, z = ph.to_local(head[bake_dir, 0], head[bake_dir, 1], head[bake_dir, 2], rotation)
+            heading[bake_dir] = np.column_stack([x, y, z])
         ok[bake_dir] = True
     unit = ~bake_dir
     if unit.any():
@@ -340,39 +346,55 @@ def accumulate(model: Model, t: FloatArray, idx: IntArray, sums: FloatArray, out
             np.add.reduce(b, axis=0, out=acc[k])
 
 
-def finish(model: Model, sums: FloatArray, outside: FloatArray, fr: Frames, cols: slice | None = None
-           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """(used (M, n, 3), bytes (M, n, 3) or NaN-free zeros, total (M, n, 3), color (M, n, 3))
-    from the sums (M, 3, n) and outside (3, n): the cap, the ambient, the sun, the final
-    clamp; NaN rows where the vertex is undefined."""
-    cols = slice(None) if cols is None else cols
-    s = np.transpose(sums, (0, 2, 1))
-    o = outside.T
-    byte = np.zeros_like(s)
+CAP_CODES = {None: 0, CAP_CLAMP: 1, CAP_MIN1: 2}
+FINAL_CODES = {FINAL_SATURATE: 0, FINAL_MIN1: 1}
+
+
+def compose(light_sum, outside, sun, ambient, cap, quantize, ambient_first, has_outside, final):
+    """One engine's vertex result from its parts, elementwise (arrays or, in the compiled
+    kernel, one channel's floats): the light sum's cap (``CAP_CODES``), then
+
+        total = (used + A) + outside          retail (``ambient_first`` False)
+              = (A + sun) + used [+ outside]  acdream, d3d-naive
+
+    and the final clamp (``FINAL_CODES``: saturate, or min(·, 1)). Returns (used, total,
+    color)."""
+    if cap == 1:
+        used = ph.stored_bake(light_sum, quantize)[0]
+    elif cap == 2:
+        used = np.minimum(light_sum, 1.0)
+    else:
+        used = light_sum
+    if ambient_first:
+        total = (ambient + sun) + used
+        if has_outside:
+            total = total + outside
+    else:
+        total = (used + ambient) + outside
+    color = ph.saturate(total) if final == 0 else np.minimum(total, 1.0)
+    return used, total, color
+
+
+def finish(model: Model, sums: FloatArray, outside: FloatArray, finite: BoolArray, zero: BoolArray,
+           un: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(used, bytes, total, color), each (M, n, 3), from the sums (M, n, 3) and outside
+    (n, 3) by ``compose``, the sun from N̂ ``un`` (3, n); NaN rows where the vertex is
+    undefined (not finite; a zero normal too where the model says)."""
     with np.errstate(invalid="ignore", over="ignore"):
-        if model.cap == CAP_CLAMP:
-            used, byte = ph.stored_bake(s, model.quantize)
-        elif model.cap == CAP_MIN1:
-            used = np.minimum(s, 1.0)
-        else:
-            used = s.copy()
-        bad = ~fr.finite[cols]
+        byte = ph.stored_bake(sums, model.quantize)[1] if model.cap == CAP_CLAMP else np.zeros_like(sums)
+        sun = 0.0
+        if model.sun is not None:
+            vec, colour = model.sun
+            sun = (ph.sun_scale(un[0], un[1], un[2], *vec)[:, None] * colour[None, :])[None]
+        used, total, color = compose(sums, outside[None], sun, model.ambient[None, None, :], CAP_CODES[model.cap],
+                                     model.quantize, model.ambient_first, bool((~model.in_sum).any()),
+                                     FINAL_CODES[model.final])
+        bad = ~finite
         if model.zero_normal_nan:
-            bad = bad | fr.zero[cols]
-        if model.ambient_first:
-            base = model.ambient[None, :]
-            if model.sun is not None:
-                vec, colour = model.sun
-                sc = ph.sun_scale(*(fr.un[k, cols] for k in range(3)), *vec)
-                base = base + sc[:, None] * colour[None, :]
-            total = base[None] + used
-            if (~model.in_sum).any():
-                total = total + o[None]
-        else:
-            total = used + model.ambient[None, None, :]
-            total = total + o[None]
-        total[:, bad] = np.nan
-        color = ph.saturate(total) if model.final == FINAL_SATURATE else np.minimum(total, 1.0)
+            bad = bad | zero
+        if bad.any():
+            total[:, bad] = np.nan
+            color[:, bad] = np.nan
     return used, byte, total, color
 
 
@@ -446,7 +468,7 @@ def dense(model: Model, lights: LightArrays, fr: Frames, rotation: FloatArray, o
     sums = np.zeros((model.n_members, 3, n))
     outside = np.zeros((3, n))
     accumulate(model, t, everything, sums, outside)
-    used, byte, total, color = finish(model, sums, outside, fr)
+    used, byte, total, color = finish(model, np.transpose(sums, (0, 2, 1)), outside.T, fr.finite, fr.zero, fr.un)
     return Dense(t, sums, outside, used, byte, total, color, hardware_d_zero(model, p, fr))
 
 

@@ -1,0 +1,339 @@
+"""The compiled kernel of ``culled``: the functions of ``aclight.physics`` themselves, compiled
+by numba, over the pairs that can reach.
+
+numba is imported here only, on the first call that needs it (``aclight diff`` on a small
+capture never does). The physics functions are registered with ``register_jitable``, so the
+compiled code calls the very source the engines run; ``physics.select`` becomes a scalar
+if/else. No fastmath and no FMA contraction (numba's defaults: LLVM contracts a·b + c only
+under fastmath), so each pair rounds as numpy rounds it, and the sums run in the model's
+entry order: the kernel gives ``exact``'s bits, which the tests check on every engine.
+
+Compiled code is cached (``cache=True``) in numba's cache directory: beside this file, or in
+the user's cache directory (``NUMBA_CACHE_DIR``, else ~/.cache) when the package directory
+is read-only, as in an installed wheel. ``ACLIGHT_NO_NUMBA=1`` turns the kernel off (the
+numpy path gives the same bits).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from aclight import physics as ph
+from aclight.engines import model as mo
+
+_STATE: dict = {}
+
+
+def available() -> bool:
+    """True when numba imports and ``ACLIGHT_NO_NUMBA`` is not set."""
+    if os.environ.get("ACLIGHT_NO_NUMBA", "") not in ("", "0"):
+        return False
+    if "ok" not in _STATE:
+        try:
+            _compile()
+            _STATE["ok"] = True
+        except ImportError:
+            _STATE["ok"] = False
+    return _STATE["ok"]
+
+
+def compile_seconds() -> float | None:
+    """Seconds the first kernel build (import of numba, then compiling or loading the cache)
+    took in this process, None before it."""
+    return _STATE.get("compile_s")
+
+
+def _compile():
+    if "kernel" in _STATE:
+        return _STATE["kernel"]
+    started = time.perf_counter()
+    import numba
+    from numba.core import types
+    from numba.extending import overload, register_jitable
+
+    @overload(ph.select, jit_options={"error_model": "numpy"})
+    def _select(condition, if_true, if_false):
+        if isinstance(condition, types.Boolean):
+            def impl(condition, if_true, if_false):
+                return if_true if condition else if_false
+            return impl
+        return None
+
+    opts = {"error_model": "numpy"}
+    for f in (ph.point_geometry, ph.bake_point_scale, ph.bake_point_channel, ph.hardware_point_scale,
+              ph.bake_directional_scale, ph.hardware_directional_scale, ph.cone_passes):
+        register_jitable(**opts)(f)
+
+    point_geometry, bake_point_scale, bake_point_channel = ph.point_geometry, ph.bake_point_scale, ph.bake_point_channel
+    hardware_point_scale, cone_passes = ph.hardware_point_scale, ph.cone_passes
+    bake_directional_scale, hardware_directional_scale = ph.bake_directional_scale, ph.hardware_directional_scale
+    sun_scale = ph.sun_scale
+    BAKE_POINT, BAKE_DIR = mo.FORM_BAKE_POINT, mo.FORM_BAKE_DIRECTIONAL
+    HW_POINT = mo.FORM_HARDWARE_POINT
+
+    to_local, unit_vectors, compose = ph.to_local, ph.unit_vectors, mo.compose
+    for f in (ph.to_local, ph.unit_vectors, ph.stored_bake, ph.saturate, ph.sun_scale, mo.compose):
+        register_jitable(**opts)(f)
+
+    @numba.njit(cache=True, error_model="numpy", nogil=True)
+    def kernel(positions, normals, cell_start, rotations, origins, cell_entries, entry_lo, entry_hi, form,
+               cell_frame, wrap, min_distance, cone, in_sum, scale, weights, params, r2, block, saturating,
+               ambient, sun, composition, total, color, stats):  # pragma: no cover - compiled
+        """Cells cell_start[c]:cell_start[c+1] of the vertex rows; cell c evaluates the entries
+        cell_entries[entry_lo[c]:entry_hi[c]] (increasing) of one model."""
+        cap, quantize, ambient_first, has_outside, final, nan_zero = (
+            composition[0], composition[1] != 0, composition[2] != 0, composition[3] != 0, composition[4],
+            composition[5] != 0)
+        has_sun = sun[6] != 0.0
+        n_members = weights.shape[0]
+        n_cells = cell_start.size - 1
+        width = 0
+        for c in range(n_cells):
+            width = max(width, cell_start[c + 1] - cell_start[c])
+        lp = np.empty((width, 3))
+        ln = np.empty((width, 3))
+        un = np.empty((width, 3))
+        finite = np.empty(width, np.bool_)
+        zero = np.empty(width, np.bool_)
+        n_entries = params.shape[0]
+        loc = np.empty((n_entries, 3))  # entry positions / headings in the frame they are used in
+        cell_cand = np.empty(n_entries, np.int64)
+        cand = np.empty(n_entries, np.int64)
+        acc = np.empty((n_members, 3))
+        out = np.empty(3)
+        t = np.empty(3)
+        box = np.empty((4, 3))
+        pairs = 0
+        screened = 0
+        for c in range(n_cells):
+            v0, v1 = cell_start[c], cell_start[c + 1]
+            rot = rotations[c]
+            org = origins[c]
+            for i in range(v1 - v0):
+                v = v0 + i
+                px, py, pz = positions[v, 0], positions[v, 1], positions[v, 2]
+                qx, qy, qz = normals[v, 0], normals[v, 1], normals[v, 2]
+                ok = (np.isfinite(px) and np.isfinite(py) and np.isfinite(pz) and np.isfinite(qx)
+                      and np.isfinite(qy) and np.isfinite(qz))
+                finite[i] = ok
+                a, b, d = to_local(px, py, pz, rot, org)
+                lp[i, 0], lp[i, 1], lp[i, 2] = a, b, d
+                a, b, d = to_local(qx, qy, qz, rot, None)
+                ln[i, 0], ln[i, 1], ln[i, 2] = a, b, d
+                ux, uy, uz, z0 = unit_vectors(qx, qy, qz)
+                zero[i] = z0
+                if z0 or not ok:
+                    ux, uy, uz = 0.0, 0.0, 0.0
+                un[i, 0], un[i, 1], un[i, 2] = ux, uy, uz
+            # the cell's lights in the frame each entry is evaluated in, and those whose
+            # range meets the cell's box (cell frame: rows 0-1 of box; landblock: rows 2-3)
+            for k in range(3):
+                box[0, k], box[1, k], box[2, k], box[3, k] = np.inf, -np.inf, np.inf, -np.inf
+            for i in range(v1 - v0):
+                if finite[i]:
+                    for k in range(3):
+                        box[0, k] = min(box[0, k], lp[i, k])
+                        box[1, k] = max(box[1, k], lp[i, k])
+                        box[2, k] = min(box[2, k], positions[v0 + i, k])
+                        box[3, k] = max(box[3, k], positions[v0 + i, k])
+            nc = 0
+            for j in range(entry_lo[c], entry_hi[c]):
+                e = cell_entries[j]
+                f = form[e]
+                if f == BAKE_POINT or f == HW_POINT:
+                    if cell_frame[e]:
+                        a, b, d = to_local(params[e, 0], params[e, 1], params[e, 2], rot, org)
+                    else:
+                        a, b, d = params[e, 0], params[e, 1], params[e, 2]
+                    loc[e, 0], loc[e, 1], loc[e, 2] = a, b, d
+                    row = 0 if cell_frame[e] else 2
+                    gap2 = 0.0
+                    for k in range(3):
+                        g = max(max(box[row, k] - loc[e, k], loc[e, k] - box[row + 1, k]), 0.0)
+                        gap2 += g * g
+                    if not gap2 < r2[e]:
+                        continue
+                elif f == BAKE_DIR:
+                    a, b, d = to_local(params[e, 8], params[e, 9], params[e, 10], rot, None)
+                    loc[e, 0], loc[e, 1], loc[e, 2] = a, b, d
+                else:
+                    loc[e, 0], loc[e, 1], loc[e, 2] = params[e, 8], params[e, 9], params[e, 10]
+                cell_cand[nc] = e
+                nc += 1
+            for b0 in range(v0, v1, block):
+                b1 = min(v1, b0 + block)
+                for k in range(3):
+                    box[0, k], box[1, k], box[2, k], box[3, k] = np.inf, -np.inf, np.inf, -np.inf
+                for v in range(b0, b1):
+                    if finite[v - v0]:
+                        for k in range(3):
+                            box[0, k] = min(box[0, k], lp[v - v0, k])
+                            box[1, k] = max(box[1, k], lp[v - v0, k])
+                            box[2, k] = min(box[2, k], positions[v, k])
+                            box[3, k] = max(box[3, k], positions[v, k])
+                nb = 0
+                for j in range(nc):
+                    e = cell_cand[j]
+                    f = form[e]
+                    if f == BAKE_POINT or f == HW_POINT:
+                        row = 0 if cell_frame[e] else 2
+                        gap2 = 0.0
+                        for k in range(3):
+                            g = max(max(box[row, k] - loc[e, k], loc[e, k] - box[row + 1, k]), 0.0)
+                            gap2 += g * g
+                        if not gap2 < r2[e]:
+                            continue
+                    cand[nb] = e
+                    nb += 1
+                for v in range(b0, b1):
+                    i = v - v0
+                    if not finite[i] or (nan_zero and zero[i]):
+                        for m in range(n_members):
+                            for k in range(3):
+                                total[m, v, k] = np.nan
+                                color[m, v, k] = np.nan
+                        continue
+                    acc[:, :] = 0.0
+                    out[:] = 0.0
+                    full = False
+                    wx, wy, wz = positions[v, 0], positions[v, 1], positions[v, 2]
+                    for j in range(nb):
+                        e = cand[j]
+                        inside = in_sum[e]
+                        if inside and full:
+                            continue
+                        f = form[e]
+                        if f == BAKE_POINT or f == HW_POINT:
+                            if cell_frame[e]:
+                                px, py, pz, nx, ny, nz = lp[i, 0], lp[i, 1], lp[i, 2], ln[i, 0], ln[i, 1], ln[i, 2]
+                            else:
+                                px, py, pz, nx, ny, nz = wx, wy, wz, un[i, 0], un[i, 1], un[i, 2]
+                            # screening: a pair past the cull radius adds exactly +0.0 (its
+                            # gate d < R fails), so only the distance is worked out for it
+                            dx, dy, dz = loc[e, 0] - px, loc[e, 1] - py, loc[e, 2] - pz
+                            if not dx * dx + dy * dy + dz * dz < r2[e]:
+                                screened += 1
+                                continue
+                            pairs += 1
+                            n_dot_d, d2, d = point_geometry(px, py, pz, nx, ny, nz, loc[e, 0], loc[e, 1], loc[e, 2])
+                            if f == BAKE_POINT:
+                                s, gate = bake_point_scale(n_dot_d, d2, d, params[e, 3], params[e, 4], wrap[e])
+                                for k in range(3):
+                                    t[k] = bake_point_channel(s, gate, params[e, 5 + k])
+                            else:
+                                sc = hardware_point_scale(n_dot_d, d, params[e, 3], params[e, 4], min_distance[e],
+                                                          not zero[i])
+                                for k in range(3):
+                                    t[k] = sc * params[e, 5 + k]
+                        else:
+                            pairs += 1
+                            if cell_frame[e]:
+                                nx, ny, nz = ln[i, 0], ln[i, 1], ln[i, 2]
+                            else:
+                                nx, ny, nz = un[i, 0], un[i, 1], un[i, 2]
+                            n_dot_h = nx * loc[e, 0] + ny * loc[e, 1] + nz * loc[e, 2]
+                            if f == BAKE_DIR:
+                                sc = bake_directional_scale(n_dot_h, params[e, 4])
+                            else:
+                                sc = hardware_directional_scale(n_dot_h, params[e, 4],
+                                                                (params[e, 11] != 0.0) and not zero[i])
+                            for k in range(3):
+                                t[k] = sc * params[e, 5 + k]
+                        if cone[e]:
+                            if not cone_passes(wx - params[e, 13], wy - params[e, 14], wz - params[e, 15],
+                                               params[e, 8], params[e, 9], params[e, 10], params[e, 12]):
+                                for k in range(3):
+                                    t[k] = 0.0
+                        if inside:
+                            for m in range(n_members):
+                                w = weights[m, e]
+                                if w != 0.0:
+                                    for k in range(3):
+                                        acc[m, k] += w * t[k]
+                            if saturating and acc[0, 0] >= 1.0 and acc[0, 1] >= 1.0 and acc[0, 2] >= 1.0:
+                                full = True
+                        else:
+                            for k in range(3):
+                                out[k] += scale[e] * t[k]
+                    for k in range(3):
+                        sk = 0.0
+                        if has_sun:
+                            sk = sun_scale(un[i, 0], un[i, 1], un[i, 2], sun[0], sun[1], sun[2]) * sun[3 + k]
+                        for m in range(n_members):
+                            _, tk, ck = compose(acc[m, k], out[k], sk, ambient[k], cap, quantize, ambient_first,
+                                                has_outside, final)
+                            total[m, v, k] = tk
+                            color[m, v, k] = ck
+        stats[0] += pairs
+        stats[1] += screened
+
+    _STATE["kernel"] = kernel
+    _STATE["numba_import_s"] = time.perf_counter() - started
+    return kernel
+
+
+def scene_results(model: mo.Model, p: mo.Params, positions: np.ndarray, normals: np.ndarray, cell_start: np.ndarray,
+                  rotations: np.ndarray, origins: np.ndarray, cell_entries: np.ndarray, entry_lo: np.ndarray,
+                  entry_hi: np.ndarray, *, block: int = 32, saturating: bool = False,
+                  stats: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """One model over the cells ``cell_start`` (vertex rows; positions and normals (V, 3),
+    landblock), cell c evaluating the entries ``cell_entries[entry_lo[c]:entry_hi[c]]``
+    (``p`` in landblock space: ``engines.model.params(model, lights, None, None)``). Every
+    vertex's frames are computed here (``physics.to_local``, ``physics.unit_vectors``); each
+    cell's entries are culled to the cell's box, then per block of ``block`` consecutive
+    vertices, then per pair by its squared distance; each vertex is finished by
+    ``engines.model.compose``. ``saturating``: the caller checked ``Model.saturating`` and
+    that no light-sum term is negative, so a vertex's light sum stops once every channel
+    reached 1 (every model orders its light-sum entries before the others). ``stats`` (2,)
+    int64 gets the pairs evaluated and the pairs screened out added to it.
+
+    Returns (total, color), each (M, V, 3)."""
+    kernel = _compile()
+    n = positions.shape[0]
+    total = np.empty((model.n_members, n, 3))
+    color = np.empty((model.n_members, n, 3))
+    if saturating:
+        inside = np.flatnonzero(model.in_sum)
+        other = np.flatnonzero(~model.in_sum)
+        if inside.size and other.size and inside.max() > other.min():
+            saturating = False
+    r2 = (p.reach * (1.0 + 1e-9) + 1e-6) ** 2  # methods.frames.cull_radius, per entry
+    sun = np.zeros(7)
+    if model.sun is not None:
+        sun[:3], sun[3:6], sun[6] = model.sun[0], model.sun[1], 1.0
+    composition = np.array([mo.CAP_CODES[model.cap], model.quantize, model.ambient_first,
+                            bool((~model.in_sum).any()), mo.FINAL_CODES[model.final], model.zero_normal_nan],
+                           np.int64)
+    stats = np.zeros(2, np.int64) if stats is None else stats
+    first = "compile_s" not in _STATE
+    started = time.perf_counter()
+    c = np.ascontiguousarray
+    kernel(c(positions, np.float64), c(normals, np.float64), c(cell_start, np.int64), c(rotations, np.float64),
+           c(origins, np.float64), c(cell_entries, np.int64), c(entry_lo, np.int64), c(entry_hi, np.int64),
+           c(model.form), c(model.cell_frame), c(model.wrap), c(model.min_distance), c(model.cone), c(model.in_sum),
+           c(model.scale), c(model.weights), p.packed(), c(r2), int(max(1, block)), bool(saturating),
+           c(model.ambient, np.float64), sun, composition, total, color, stats)
+    if first:
+        _STATE["compile_s"] = _STATE.get("numba_import_s", 0.0) + time.perf_counter() - started
+    return total, color
+
+
+def warm_up() -> float | None:
+    """Build (or load) the kernel on a one-vertex cell; returns the seconds it took this
+    process (None without numba): what a first ``culled`` call pays on top of its run."""
+    if not available():
+        return None
+    if "compile_s" in _STATE:
+        return _STATE["compile_s"]
+    from aclight.engines import LightArrays
+
+    lights = LightArrays.of(np.zeros((1, 3)) + 1.0, np.ones((1, 3)), np.ones(1), np.ones(1))
+    m = mo.build("warm-up", [(np.zeros(1, np.int64), np.zeros(1, np.int64), True, True, 1.0)], lights=lights,
+                 members=("x",), sources=("x",), cap=mo.CAP_CLAMP, quantize=True, ambient=np.zeros(3), sun=None,
+                 ambient_first=False, final=mo.FINAL_SATURATE)
+    scene_results(m, mo.params(m, lights, None, None), np.zeros((1, 3)), np.ones((1, 3)), np.array([0, 1]),
+               np.eye(3)[None], np.zeros((1, 3)), np.zeros(1, np.int64), np.array([0]), np.array([1]))
+    return _STATE["compile_s"]
