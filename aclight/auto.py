@@ -71,6 +71,10 @@ COSTS = {
     "culled": (0.015, 1.6e-7),
     "select8": (0.006, 2.0e-8),
 }
+COMPILED_CULLED_COST = (0.001, 1.5e-8)
+"""``culled`` with its compiled kernel (numba): per pair within range of its cell, measured
+on the town and dungeon with ``aclight bench`` (13 ms for 7e5 such pairs on the town).
+Used in place of ``COSTS["culled"]`` (the numpy path) when numba is there."""
 COST_UNITS = {
     "exact": "every light-vertex pair",
     "float32": "every light-vertex pair",
@@ -82,6 +86,10 @@ COST_UNITS = {
 
 class AutoError(AclightError, ValueError):
     """A tolerance that no method can meet or that is not a number."""
+
+
+class MethodUnavailable(AclightError, ValueError):
+    """A method asked for an engine it does not serve (``Method.engines``)."""
 
 
 @dataclass(frozen=True)
@@ -126,6 +134,7 @@ class Choice:
     bounds     : each method's error bound, steps (inf: no bound it can promise).
     estimates  : each eligible method's estimated seconds.
     reasons    : one line a method: why it was or was not taken.
+    engine     : the engine it was chosen for.
     """
 
     method: str
@@ -135,10 +144,19 @@ class Choice:
     estimates: dict[str, float] = field(default_factory=dict)
     reasons: tuple[str, ...] = ()
 
+    engine: str = "retail"
+
     def run(self, scene: SceneArrays, options: Options = DEFAULT_OPTIONS) -> np.ndarray:
+        """The chosen method's colours (V, 3) for the engine it was chosen for."""
         from aclight.methods import METHODS
 
-        return METHODS[self.method](scene, options)
+        return METHODS[self.method](scene, options, self.engine)
+
+    def evaluate(self, scene: SceneArrays, options: Options = DEFAULT_OPTIONS):
+        """The chosen method's ``SceneResult`` for the engine it was chosen for."""
+        from aclight.methods import METHODS
+
+        return METHODS[self.method].evaluate(scene, options, self.engine)
 
 
 def _reach(lights: LightArrays) -> tuple[np.ndarray, np.ndarray]:
@@ -262,9 +280,20 @@ def _units(facts: SceneFacts, method: str, scene: SceneArrays | None = None) -> 
     raise KeyError(method)
 
 
+def cost_of(method: str) -> tuple[float, float]:
+    """(overhead s, s per unit) of a method: ``COSTS``, with ``COMPILED_CULLED_COST`` for
+    culled when its compiled kernel is there."""
+    if method == "culled":
+        from aclight.methods import use_compiled
+
+        if use_compiled():
+            return COMPILED_CULLED_COST
+    return COSTS[method]
+
+
 def estimate_seconds(facts: SceneFacts, method: str) -> float:
     """The cost model's seconds for one method on a scene with these facts."""
-    overhead, per_unit = COSTS[method]
+    overhead, per_unit = cost_of(method)
     return overhead + per_unit * _units(facts, method)
 
 
@@ -274,11 +303,14 @@ def _f32_checked_steps() -> float:
     return F32_CHECKED_STEPS
 
 
-def bounds(facts: SceneFacts) -> dict[str, float]:
-    """Each method's error bound against exact, 8-bit steps per channel per vertex."""
+def bounds(facts: SceneFacts, engine: str = "retail") -> dict[str, float]:
+    """Each method's error bound against the engine's exact result, 8-bit steps per channel
+    per vertex, for the methods that serve ``engine``."""
+    from aclight.methods import METHODS
+
     select8 = (0.0 if facts.max_selected is not None and facts.max_selected <= MAX_LIGHTS
                and facts.select_misses == 0 else float("inf"))
-    return {
+    every = {
         "exact": 0.0,
         "culled": 0.0,
         # plain float32 promises nothing a cheap check can see: a vertex exactly on a light
@@ -288,34 +320,37 @@ def bounds(facts: SceneFacts) -> dict[str, float]:
         "select8": select8,
         "wall-centre": float("inf"),
     }
+    return {m: b for m, b in every.items() if METHODS[m].serves(engine)}
 
 
-def _small_choice(facts: SceneFacts, tolerance_steps: float) -> Choice:
+def _small_choice(facts: SceneFacts, tolerance_steps: float, engine: str = "retail") -> Choice:
     """``exact`` for a scene of at most ``SMALL_SCENE_PAIRS`` pairs, and why."""
     return Choice(
         "exact", tolerance_steps, facts, {"exact": 0.0}, {"exact": estimate_seconds(facts, "exact")},
         (f"exact: {facts.dense_pairs:,} pairs, at most {SMALL_SCENE_PAIRS:,}: no other method"
-         " can save what checking the scene would cost",),
+         " can save what checking the scene would cost",), engine,
     )
 
 
 def choose(
-    scene: SceneArrays, options: Options = DEFAULT_OPTIONS, tolerance_steps: float = DEFAULT_TOLERANCE_STEPS
+    scene: SceneArrays, options: Options = DEFAULT_OPTIONS, tolerance_steps: float = DEFAULT_TOLERANCE_STEPS,
+    engine: str = "retail",
 ) -> Choice:
-    """The cheapest method whose bound is within ``tolerance_steps`` (8-bit steps)."""
+    """The cheapest method serving ``engine`` whose bound is within ``tolerance_steps``
+    (8-bit steps)."""
     if not (isinstance(tolerance_steps, (int, float)) and tolerance_steps >= 0):
         raise AutoError(f"auto's tolerance must be a number of 8-bit steps ≥ 0; got {tolerance_steps!r}")
     small = scene.n_vertices * len(scene.lights) <= SMALL_SCENE_PAIRS
     facts = scene_facts(scene, options, full=not small)
     if small:
-        return _small_choice(facts, tolerance_steps)
-    bound = bounds(facts)
-    estimates = {m: estimate_seconds(facts, m) for m in COSTS if bound[m] <= tolerance_steps}
+        return _small_choice(facts, tolerance_steps, engine)
+    bound = bounds(facts, engine)
+    estimates = {m: estimate_seconds(facts, m) for m in COSTS if m in bound and bound[m] <= tolerance_steps}
     best = min(estimates, key=estimates.__getitem__)
     reasons = []
     from aclight.methods import METHODS
 
-    for m in METHODS:
+    for m in (name for name in METHODS if name in bound):
         if m == best:
             why = f"chosen: bound {bound[m]:g} steps, estimated {estimates[m] * 1e3:.1f} ms"
         elif m not in estimates:  # over the tolerance, or no cost model (wall-centre)
@@ -341,12 +376,12 @@ def choose(
             + (f" (facts from {facts.cells_checked} of {facts.cells} cells)"
                if facts.cells_checked is not None and facts.cells_checked < facts.cells else "")
         )
-    return Choice(best, tolerance_steps, facts, bound, estimates, tuple(reasons))
+    return Choice(best, tolerance_steps, facts, bound, estimates, tuple(reasons), engine)
 
 
-def auto_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS) -> np.ndarray:
+def auto_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, engine: str = "retail") -> np.ndarray:
     """``choose`` at the default tolerance, then run it: the ``auto`` method."""
-    return choose(scene, options).run(scene, options)
+    return choose(scene, options, engine=engine).run(scene, options)
 
 
 # ----------------------------------------------------------------------------- eval and diff
@@ -366,41 +401,91 @@ def frame_scene(evaluation) -> tuple[SceneArrays, list[tuple[int, int]]]:
 
 
 def apply_method(evaluation, method: str = "auto", tolerance_steps: float = DEFAULT_TOLERANCE_STEPS):
-    """The evaluation with the ``retail`` engine's vertex colours computed by ``method``
-    (``auto``: ``choose``), and each wall's brightness taken again from them. The other
-    engines, and retail's decomposition (``explain``), stay as the engine gave them.
+    """The evaluation with every engine's vertex results computed by ``method`` (``auto``:
+    ``choose``, per engine), and each wall's brightness taken again from them. Each engine's
+    ``color`` and ``total`` (and acdream's ``lit`` and D-2 family ``lit``) are the method's,
+    so color is still the final clamp of total; the decomposition (``contributions``,
+    ``light_sum``, what ``explain`` reads) stays the engine's own dense evaluation, and
+    ``EngineResult.method`` names the method. An engine the method does not serve raises
+    :class:`MethodUnavailable` before anything is computed. ``exact`` is the engines
+    themselves: nothing is recomputed.
 
-    Returns (evaluation, choice). ``exact`` is the engine itself: nothing is recomputed."""
+    Returns (evaluation, choice): the choice for the first engine the method served (retail
+    when it was evaluated)."""
     import dataclasses
 
+    from aclight.engines import ENGINES
     from aclight.evaluate import cell_brightness
 
+    engines = [e for e in evaluation.engines if e in ENGINES]
+    if method not in ("auto", "exact"):
+        from aclight.methods import get_method
+
+        chosen = get_method(method)
+        refused = [e for e in engines if not chosen.serves(e)]
+        if refused:
+            from aclight.methods import methods_for
+
+            raise MethodUnavailable(
+                f"--method {method} cannot evaluate engine {refused[0]}: {chosen.why_not}"
+                f" (it serves {', '.join(chosen.engines or ())}; for {refused[0]}: auto,"
+                f" {', '.join(methods_for(refused[0]))})")
     pool = evaluation.lights.lights
     vertices = sum(len(c.vertices) for c in evaluation.cells)
+    lights = int(_reach(pool)[0].size)
+    facts = SceneFacts(vertices=vertices, lights=lights, cells=len(evaluation.cells),
+                       dense_pairs=vertices * lights, quantize=evaluation.options.quantize)
+    first = "retail" if "retail" in engines else (engines[0] if engines else "retail")
     if method in ("auto", "exact") and (method == "exact" or vertices * len(pool) <= SMALL_SCENE_PAIRS):
-        # the engine itself is exact: nothing to build or recompute (as choose would say)
-        lights = int(_reach(pool)[0].size)
-        facts = SceneFacts(vertices=vertices, lights=lights, cells=len(evaluation.cells),
-                           dense_pairs=vertices * lights, quantize=evaluation.options.quantize)
+        # the engines themselves are exact: nothing to build or recompute (as choose would say)
         if method == "auto":
-            return evaluation, _small_choice(facts, tolerance_steps)
-        return evaluation, Choice("exact", tolerance_steps, facts, reasons=("exact: asked for with --method",))
-    from aclight.methods import get_method
-
+            return evaluation, _small_choice(facts, tolerance_steps, first)
+        return evaluation, Choice("exact", tolerance_steps, facts, reasons=("exact: asked for with --method",),
+                                  engine=first)
     scene, spans = frame_scene(evaluation)
-    if method == "auto":
-        choice = choose(scene, evaluation.options, tolerance_steps)
-    else:
-        get_method(method)
-        facts = scene_facts(scene, evaluation.options, full=False)
-        choice = Choice(method, tolerance_steps, facts, reasons=(f"{method}: asked for with --method",))
-    if choice.method == "exact" or "retail" not in evaluation.engines or not evaluation.cells:
+    choices = {}
+    for engine in engines:
+        if method == "auto":
+            choices[engine] = choose(scene, evaluation.options, tolerance_steps, engine)
+        else:
+            choices[engine] = Choice(method, tolerance_steps, scene_facts(scene, evaluation.options, full=False),
+                                     reasons=(f"{method}: asked for with --method",), engine=engine)
+    choice = choices.get(first) or Choice(method, tolerance_steps, facts, engine=first)
+    if not evaluation.cells:
         return evaluation, choice
-    colors = choice.run(scene, evaluation.options)
+    computed = {e: c.evaluate(scene, evaluation.options) for e, c in choices.items() if c.method != "exact"}
+    if not computed:
+        return evaluation, choice
     cells = []
     for cell, (s, e) in zip(evaluation.cells, spans):
-        result = dataclasses.replace(cell.results["retail"], color=np.ascontiguousarray(colors[s:e]))
-        results = {**cell.results, "retail": result}
-        brightness = {**cell.brightness, "retail": cell_brightness(cell.geometry, result)}
+        results, brightness = dict(cell.results), dict(cell.brightness)
+        for engine, got in computed.items():
+            results[engine] = with_method(results[engine], got, s, e)
+            brightness[engine] = cell_brightness(cell.geometry, results[engine])
         cells.append(dataclasses.replace(cell, results=results, brightness=brightness))
     return dataclasses.replace(evaluation, cells=tuple(cells)), choice
+
+
+def with_method(result, got, start: int, stop: int):
+    """An ``EngineResult`` with its vertex results from a method's ``SceneResult`` (rows
+    start:stop): color, total, acdream's lit and its D-2 family's lit (members matched by
+    name), and ``method`` set."""
+    import dataclasses
+
+    total = np.ascontiguousarray(got.total[0, start:stop])
+    color = np.ascontiguousarray(got.color[0, start:stop])
+    members = got.members
+    if result.light_set_name is not None and result.light_set_name in members:
+        m = members.index(result.light_set_name)
+        total = np.ascontiguousarray(got.total[m, start:stop])
+        color = np.ascontiguousarray(got.color[m, start:stop])
+    changes = {"color": color, "total": total, "method": got.method}
+    if result.lit is not None:
+        changes["lit"] = total
+    if result.family is not None:
+        lit = np.array(result.family.lit)
+        for i, name in enumerate(result.family.members):
+            if name in members:
+                lit[i] = got.total[members.index(name), start:stop]
+        changes["family"] = dataclasses.replace(result.family, lit=lit)
+    return dataclasses.replace(result, **changes)

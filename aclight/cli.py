@@ -208,7 +208,7 @@ def _method_choice(name: str) -> str:
 MethodOpt = Annotated[
     str,
     typer.Option("--method", "-m", callback=_method_choice,
-                 help="How retail's vertex colours are computed (auto: the cheapest within half a step)."),
+                 help="How every engine's vertex colours are computed (auto: the cheapest within half a step)."),
 ]
 
 
@@ -429,7 +429,7 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
     own output (§10), joined to the cell it draws. Returns (capture, evaluation,
     diagnostics, choice, imported): ``imported`` the (file, diagnostic) pairs about the
     export's own files."""
-    from .auto import apply_method
+    from .auto import MethodUnavailable, apply_method
     from .evaluate import EvaluateError, FrameChoiceError, evaluate_frame, scene_frame
     from .imports import acdream_output as ado
 
@@ -480,7 +480,10 @@ def _evaluation(capture_path: str, scene: Path | None, frame: int | None, engine
         _print_found(capture.source, diagnostics)
         raise fail(f"{capture.source}: no cell with a wall to light ({len(evaluation.cells)} usable cells;"
                    " bake_vertices.cdb needs $t13/$t14 for the triangles)", EXIT_INPUT)
-    evaluation, choice = apply_method(evaluation, method)  # only once there is a wall to show
+    try:
+        evaluation, choice = apply_method(evaluation, method)  # only once there is a wall to show
+    except MethodUnavailable as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
     return capture, evaluation, diagnostics, choice, list(imported_notes)
 
 

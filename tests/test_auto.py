@@ -163,14 +163,14 @@ def test_estimates_follow_the_cost_model_units():
     for m in ("exact", "float32", "float32-checked"):
         overhead, per = auto.COSTS[m]
         assert estimate_seconds(facts, m) == pytest.approx(overhead + per * 50_000)
-    overhead, per = auto.COSTS["culled"]
+    overhead, per = auto.cost_of("culled")
     assert estimate_seconds(facts, "culled") == pytest.approx(overhead + per * 7_000)
     overhead, per = auto.COSTS["select8"]
     assert estimate_seconds(facts, "select8") == pytest.approx(overhead + per * 1000 * 3)
     many = dataclasses.replace(facts, max_selected=40)
     assert estimate_seconds(many, "select8") == pytest.approx(overhead + per * 1000 * 8)  # at most 8 a vertex
     unknown = dataclasses.replace(facts, reachable_pairs=None)
-    overhead, per = auto.COSTS["culled"]
+    overhead, per = auto.cost_of("culled")
     assert estimate_seconds(unknown, "culled") == pytest.approx(overhead + per * 50_000)
 
 
@@ -249,10 +249,13 @@ def test_select8_is_eligible_when_every_cell_sees_at_most_8_lights():
     want = METHODS["exact"](s)
     np.testing.assert_allclose(METHODS["select8"](s), want, atol=1e-9, rtol=0)
     choice = choose(s)
-    if choice.method == "select8":
-        np.testing.assert_allclose(choice.run(s), want, atol=1e-9, rtol=0)
-    # with far fewer pairs per vertex than any dense method, the cost model takes it
-    assert choice.method == "select8"
+    np.testing.assert_allclose(choice.run(s), want, atol=1e-9, rtol=0)
+    # eligible, and with far fewer pairs per vertex than any dense method, the cost model
+    # takes it unless culled (exact, compiled) is cheaper still
+    assert "select8" in choice.estimates
+    assert choice.estimates["select8"] < choice.estimates["exact"]
+    assert choice.method == min(choice.estimates, key=choice.estimates.__getitem__)
+    assert choice.method in ("select8", "culled")
 
 
 def test_select8_is_not_eligible_with_9_lights_around_one_cell():
@@ -427,35 +430,72 @@ def test_apply_method_exact_and_small_auto_return_the_evaluation_itself(hall_eva
         assert choice.method == "exact"
 
 
-@pytest.mark.parametrize("method", ["float32-checked", "culled"])
-def test_apply_method_replaces_retail_only(hall_evaluation, method):
-    evaluation, choice = auto.apply_method(hall_evaluation, method)
-    assert choice.method == method and evaluation is not hall_evaluation
-    assert choice.reasons == (f"{method}: asked for with --method",)
+@pytest.fixture(scope="module")
+def hall_retail_evaluation():
+    needs_hall()
+    from aclight.evaluate import evaluate_frame, scene_frame
+    from aclight.parse import read_capture
+
+    return evaluate_frame(scene_frame(read_capture(sg.HALL_CAPTURE))[0], ["retail"])
+
+
+def _final_clamp(result):
+    """The engine's final clamp of its total, as its docstring promises (§4, §8)."""
+    if result.fragment_clamp:
+        return np.minimum(result.total, 1.0)
+    return np.clip(result.total, 0.0, 1.0)
+
+
+def test_culled_replaces_every_engine_with_the_same_bits(hall_evaluation):
+    # culled serves every engine; it is exact, so every vertex result is the engine's own
+    evaluation, choice = auto.apply_method(hall_evaluation, "culled")
+    assert choice.method == "culled" and evaluation is not hall_evaluation
+    assert choice.reasons == ("culled: asked for with --method",)
     assert choice.facts.reachable_pairs is None  # sizes only: nothing was chosen
-    before = hall_evaluation.brightness("retail")
-    after = evaluation.brightness("retail")
-    assert [b.wall for b in after] == [b.wall for b in before]
-    for x, y in zip(after, before):
-        np.testing.assert_allclose(x.mean_rgb, y.mean_rgb, atol=1e-6, rtol=0)
     for old, new in zip(hall_evaluation.cells, evaluation.cells):
         assert new.cell is old.cell and new.geometry is old.geometry
         for engine in hall_evaluation.engines:
-            if engine != "retail":
-                assert new.results[engine] is old.results[engine]
-                assert new.brightness[engine] is old.brightness[engine]
-        # retail's other fields (bake, decomposition) stay as the engine gave them
-        assert new.results["retail"].contributions is old.results["retail"].contributions
-        np.testing.assert_allclose(new.results["retail"].color, old.results["retail"].color, atol=1e-6)
+            a, b = old.results[engine], new.results[engine]
+            assert b.method == "culled" and a.method is None
+            np.testing.assert_array_equal(b.color, a.color)
+            np.testing.assert_array_equal(b.total, a.total)
+            np.testing.assert_array_equal(b.color, _final_clamp(b))
+            if a.family is not None:
+                np.testing.assert_array_equal(b.family.lit, a.family.lit)
+            # the decomposition (explain's input) stays the engine's own
+            assert b.contributions is a.contributions
+        for engine in hall_evaluation.engines:
+            for x, y in zip(new.brightness[engine], old.brightness[engine]):
+                np.testing.assert_array_equal(x.mean_rgb, y.mean_rgb)
 
 
-def test_apply_method_with_select8_recomputes_the_walls(hall_evaluation):
-    # a method that differs from exact here: the walls follow its colours
-    evaluation, _ = auto.apply_method(hall_evaluation, "select8")
-    s, spans = auto.frame_scene(hall_evaluation)
-    colors = METHODS["select8"](s, hall_evaluation.options)
+def test_float32_checked_keeps_retail_invariants(hall_retail_evaluation):
+    evaluation, choice = auto.apply_method(hall_retail_evaluation, "float32-checked")
+    assert choice.method == "float32-checked"
+    for old, new in zip(hall_retail_evaluation.cells, evaluation.cells):
+        a, b = old.results["retail"], new.results["retail"]
+        assert b.method == "float32-checked"
+        # the docstring's promise: color is the final clamp of total, whatever computed it
+        np.testing.assert_array_equal(b.color, _final_clamp(b))
+        np.testing.assert_allclose(b.color, a.color, atol=F32_CHECKED_STEPS / 255, rtol=0)
+        np.testing.assert_allclose(b.total, a.total, atol=F32_CHECKED_STEPS / 255, rtol=0)
+        assert b.contributions is a.contributions
+
+
+@pytest.mark.parametrize("method", ["float32", "float32-checked", "select8"])
+def test_a_retail_only_method_refuses_the_other_engines(hall_evaluation, method):
+    with pytest.raises(auto.MethodUnavailable, match=f"--method {method} cannot evaluate engine acdream"):
+        auto.apply_method(hall_evaluation, method)
+
+
+def test_apply_method_with_select8_recomputes_the_walls(hall_retail_evaluation):
+    # an approximation: the walls follow its colours
+    evaluation, _ = auto.apply_method(hall_retail_evaluation, "select8")
+    s, spans = auto.frame_scene(hall_retail_evaluation)
+    colors = METHODS["select8"](s, hall_retail_evaluation.options)
     for cell, (a, b) in zip(evaluation.cells, spans):
         np.testing.assert_array_equal(cell.results["retail"].color, colors[a:b])
+        np.testing.assert_array_equal(cell.results["retail"].color, _final_clamp(cell.results["retail"]))
 
 
 def test_apply_method_refuses_an_unknown_method(hall_evaluation):

@@ -108,9 +108,9 @@ def edge_scene(town) -> SceneArrays:
 @pytest.mark.parametrize("scene_name", ["hall", "town", "ladder", "edge_scene"])
 def test_exact_equals_the_retail_engine_per_cell(request, scene_name, options):
     scene = request.getfixturevalue(scene_name)
+    # one physics layer and one summation order: the method gives the engine's bits
     got, want = me.exact_color(scene, options), retail_color(scene, options)
-    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
-    np.testing.assert_allclose(got, want, atol=EXACT, rtol=0)
+    np.testing.assert_array_equal(got, want)
 
 
 @pytest.mark.parametrize("name", EXACT_METHODS)
@@ -121,32 +121,35 @@ def test_exact_methods_equal_exact_bit_for_bit(request, name, scene_name):
         np.testing.assert_array_equal(me.get_method(name)(scene, options), me.exact_color(scene, options))
 
 
-@pytest.mark.parametrize("block, group", [(1, 1), (7, 3), (64, 1000), (300, 2)])
-def test_culled_equals_exact_for_any_blocking(town, block, group):
-    # padding (short blocks repeat a vertex), one-block groups, blocks bigger than a cell
+COMPILED = [False, True] if me.use_compiled() else [False]
+
+
+@pytest.mark.parametrize("compiled", COMPILED)
+@pytest.mark.parametrize("block", [1, 7, 64, 10**6])
+def test_culled_equals_exact_for_any_blocking(town, block, compiled):
+    # one-vertex blocks, short last blocks, blocks bigger than a cell; numpy and compiled
     scene = town.subset([0, 3]) if block == 1 else town
-    np.testing.assert_array_equal(me.culled_color(scene, block=block, group=group), me.exact_color(scene))
+    np.testing.assert_array_equal(me.culled_color(scene, block=block, compiled=compiled), me.exact_color(scene))
 
 
 def test_exact_tiles_do_not_change_the_sum(town):
-    # tiles of 1 vertex: the running-sum row carries each vertex's sum from tile to tile
+    # tiles of 1 vertex and 1 light: the running-sum row carries each vertex's sum on
     scene = town.subset([1, 4])
-    np.testing.assert_array_equal(me.exact_color(scene, block_bytes=8 * 3), me.exact_color(scene))
+    np.testing.assert_array_equal(me.exact_color(scene, vertex_tile=1, entry_tile=1), me.exact_color(scene))
+    np.testing.assert_array_equal(me.exact_color(scene, vertex_tile=7, entry_tile=3), me.exact_color(scene))
 
 
+@pytest.mark.skipif(not me.use_compiled(), reason="the pair counts come from the compiled kernel")
 def test_culled_skips_most_pairs_on_a_spread_out_scene():
-    # the point of culling: in the default town a vertex is in range of ~3 of 300 lights
+    # the point of culling: in the default town a vertex is in range of ~2 of 300 lights;
+    # the kernel evaluates the pairs whose distance is within range (and screens the rest
+    # of its block's candidates by distance alone)
     scene = sg.town(0, rooms=8, vertices=8000, lights=120, dynamic=2)
-    fr = me.scene_frames(scene)
-    blocks = me.make_blocks(scene, fr, me.CULL_BLOCK)
-    split = me.split_lights(scene.lights)
-    kept = 0
-    for c in range(scene.n_cells):
-        rows = blocks.cell == c
-        cl = me.cell_lights(split, scene.origins[c], fr.rotations[c])
-        d2 = me._box_distance2(cl.bake_pos[None, :, :], blocks.lo[rows][:, None, :], blocks.hi[rows][:, None, :])
-        kept += int((d2 < me._cull_radius(cl.bake_reach)[None, :] ** 2).sum()) * blocks.size
-    assert kept < 0.2 * scene.n_vertices * len(split.static_point)
+    stats = np.zeros(2, np.int64)
+    me.culled(scene, stats=stats)
+    dense = scene.n_vertices * len(scene.lights)
+    assert stats[0] < 0.1 * dense
+    assert stats[0] + stats[1] < 0.3 * dense
 
 
 # ----------------------------------------------------------------------------- edges

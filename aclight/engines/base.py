@@ -609,6 +609,9 @@ class EngineResult:
                      "own:sphere8", "imported", or a D-2 member); else None.
     family         : acdream with D-2 and no member pinned: every member of the family,
                      evaluated (``LightSetFamily``); the arrays above show its first member.
+    method         : None when the engine computed every field itself; else the method
+                     (``aclight.methods``) that computed color, total, lit and the family's
+                     lit, the decomposition fields staying the engine's own dense evaluation.
     """
 
     engine: str
@@ -632,6 +635,7 @@ class EngineResult:
     leak_source: str | None = None
     light_set_name: str | None = None
     family: LightSetFamily | None = None
+    method: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("color", "total", "lit", "contributions", "light_sum", "light_sum_used",

@@ -85,8 +85,7 @@ CULL_BLOCK = 8
 """Vertices per culling block of the compiled kernel (a run of a cell's Morton order)."""
 
 
-class MethodUnavailable(AclightError, ValueError):
-    """A method asked for an engine it does not serve."""
+from aclight.auto import MethodUnavailable  # noqa: E402  (auto imports the methods lazily)
 
 
 # ----------------------------------------------------------------------------- results
@@ -383,11 +382,11 @@ def wall_centre_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS) ->
     return np.array(wall_centre(scene, options).color[0])
 
 
-def _retail_only(name: str, colour_of):
+def _float32_method(name: str, colour_of):
     def evaluate(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, engine: str = "retail") -> SceneResult:
-        color = np.asarray(colour_of(scene, options))[None]
-        # retail's final clamp is the last step of these methods: total is not kept apart
-        return SceneResult(engine, name, ("retail",), color.copy(), color)
+        total = np.full((scene.n_vertices, 3), np.nan)
+        color = np.asarray(colour_of(scene, options, total_out=total))
+        return SceneResult(engine, name, ("retail",), total[None], color[None])
     return evaluate
 
 
@@ -432,8 +431,6 @@ class Method:
     approximates : what it stands for, and how far it may be from ``exact``.
     engines      : the engines it serves (None: every engine).
     why_not      : for an engine it does not serve, why (one line).
-    keeps_total  : ``SceneResult.total`` is the engine's total before its final clamp (False:
-                   only the colour is computed, and total is set to it).
     """
 
     name: str
@@ -443,7 +440,6 @@ class Method:
     approximates: str
     engines: tuple[str, ...] | None = None
     why_not: str = ""
-    keeps_total: bool = True
 
     def serves(self, engine: str) -> bool:
         return self.engines is None or engine in self.engines
@@ -474,16 +470,16 @@ METHODS: dict[str, Method] = {
         "the engine's own result, bit for bit",
     ),
     "float32": Method(
-        "float32", _retail_only("float32", float32_color),
+        "float32", _float32_method("float32", float32_color),
         "float32, dense, chunk-centred cell-frame coordinates, BLAS distances", False,
         "exact in single precision: within a byte step or two of exact", _RETAIL,
-        "its fast bake is retail's §2 rearranged for BLAS", keeps_total=False,
+        "its fast bake is retail's §2 rearranged for BLAS",
     ),
     "float32-checked": Method(
-        "float32-checked", _retail_only("float32-checked", float32_checked_color),
+        "float32-checked", _float32_method("float32-checked", float32_checked_color),
         "float32, then float64 for the vertices whose byte could differ (and lights within 1 cm)", False,
         "exact's bytes; colours within F32_CHECKED_STEPS (0.1 of a step)", _RETAIL,
-        "its checks bound retail's stored byte", keeps_total=False,
+        "its checks bound retail's stored byte",
     ),
     "culled": Method(
         "culled", culled,
@@ -491,10 +487,10 @@ METHODS: dict[str, Method] = {
         "exact, bit for bit",
     ),
     "select8": Method(
-        "select8", _retail_only("select8", select8_color),
+        "select8", select8,
         "acdream's per-cell 8-light set (§5), then retail's formula", False,
         "retail with at most 8 lights a cell: equal where ≤ 8 lights reach, never brighter", _RETAIL,
-        "it is itself a different light set, acdream's, for retail's formula", keeps_total=False,
+        "it is itself a different light set, acdream's, for retail's formula",
     ),
     "wall-centre": Method(
         "wall-centre", wall_centre,

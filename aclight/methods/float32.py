@@ -26,6 +26,8 @@ from aclight.engines.base import (
 from aclight.errors import AclightError
 from aclight.scenegen import SceneArrays
 
+from aclight.engines.model import compose
+
 from .frames import CellLights, cell_lights, morton_order, scene_frames, split_lights, to_local_points, vertex_subset
 
 FloatArray = NDArray[np.float64]
@@ -103,11 +105,12 @@ def _ambient_term(scene: SceneArrays, options: Options) -> FloatArray:
     return options.diffuse_val * a
 
 
-def _finish(e: FloatArray, h: FloatArray, ambient_term: FloatArray, quantize: bool) -> FloatArray:
-    """§2/§4 on (3, n) rows in e's dtype: saturate(stored(E) + m·A + m·Σ hardware)
-    (``physics.stored_bake``, ``physics.saturate``). Returns (n, 3)."""
-    stored, _ = ph.stored_bake(e, quantize)
-    return ph.saturate(stored + ambient_term.astype(e.dtype)[:, None] + h).T
+def _finish(e: FloatArray, h: FloatArray, ambient_term: FloatArray, quantize: bool) -> tuple[FloatArray, FloatArray]:
+    """§2/§4 on (3, n) rows in e's dtype (``engines.model.compose``, retail's composition):
+    total = (stored(E) + m·A) + m·Σ hardware, and saturate(total). Returns (total, color),
+    each (n, 3)."""
+    _, total, color = compose(e, h, 0.0, ambient_term.astype(e.dtype)[:, None], 1, quantize, False, True, 0)
+    return total.T, color.T
 
 
 Distances = Literal["expanded", "direct"]
@@ -118,6 +121,7 @@ def float32_color(
     scene: SceneArrays, options: Options = DEFAULT_OPTIONS, *, distances: Distances = "expanded",
     frame: Frame = "local", chunk: int | None = None, light_tile: int = F32_LIGHT_TILE,
     bake_out: NDArray[np.float32] | None = None, near_out: NDArray[np.bool_] | None = None,
+    total_out: FloatArray | None = None,
 ) -> FloatArray:
     """Retail's colour in float32, every light against every vertex (dense).
 
@@ -158,6 +162,7 @@ def float32_color(
     near_out   : (V,) bool, set where a static point light of the fast form lies within
                  its ``f32_near_radius`` of the vertex (there float32's distance error is
                  too large a share of d).
+    total_out  : (V, 3) float64, filled with the total before the final saturate.
     """
     if distances not in ("expanded", "direct"):
         raise MethodError(f"float32 distances must be 'expanded' or 'direct'; got {distances!r}")
@@ -243,7 +248,9 @@ def float32_color(
                 bake_out[rows] = e_cell
             if near_out is not None:
                 near_out[rows] = near_cell
-            out[rows] = _finish(e_cell.T, h_cell.T, ambient, options.quantize)
+            total, out[rows] = _finish(e_cell.T, h_cell.T, ambient, options.quantize)
+            if total_out is not None:
+                total_out[rows] = total
     return out
 
 
@@ -301,7 +308,8 @@ def _hardware_ambiguous(scene: SceneArrays) -> NDArray[np.bool_]:
     return out
 
 
-def float32_checked_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS) -> FloatArray:
+def float32_checked_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS,
+                          total_out: FloatArray | None = None) -> FloatArray:
     """``float32``, then every vertex whose float32 answer could differ from exact's by a
     byte or a whole term recomputed by ``exact``:
 
@@ -316,14 +324,17 @@ def float32_checked_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS
     continuous terms: bytes agree with exact, colours within ``F32_CHECKED_STEPS``. With a light
     brighter than ``F32_INTENSITY_LIMIT`` that bound fails, and the whole scene goes to
     ``exact``."""
-    from . import exact_color
+    from . import exact
 
     n = scene.n_vertices
     if len(scene.lights) and float(np.abs(scene.lights.intensity).max()) > F32_INTENSITY_LIMIT:
-        return exact_color(scene, options)
+        result = exact(scene, options)
+        if total_out is not None:
+            total_out[...] = result.total[0]
+        return np.array(result.color[0])
     bake = np.empty((n, 3), np.float32)
     near = np.zeros(n, bool)
-    color = float32_color(scene, options, bake_out=bake, near_out=near)
+    color = float32_color(scene, options, bake_out=bake, near_out=near, total_out=total_out)
     redo = near | _hardware_ambiguous(scene)
     if options.quantize:
         x = 255.0 * bake.astype(np.float64)
@@ -334,7 +345,10 @@ def float32_checked_color(scene: SceneArrays, options: Options = DEFAULT_OPTIONS
     rows = np.flatnonzero(redo)
     if rows.size:
         color = np.array(color)  # the float32 result may be a view
-        color[rows] = exact_color(vertex_subset(scene, rows), options)
+        again = exact(vertex_subset(scene, rows), options)
+        color[rows] = again.color[0]
+        if total_out is not None:
+            total_out[rows] = again.total[0]
     return color
 
 
