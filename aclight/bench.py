@@ -391,27 +391,31 @@ class MethodRow:
         return asdict(self) | {"pairs": self.pairs}
 
 
-def plane_walls(scene) -> tuple[np.ndarray, np.ndarray]:
-    """(wall of each triangle, triangle areas): triangles of one cell on one plane (normal to
-    1e-3, offset to 1 cm) form one wall. Vectorised, so a 10^6-vertex scene groups in a
-    second; it joins coplanar pieces that do not touch, which `evaluate.group_triangles`
-    (edge-connected) keeps apart: close enough for error statistics, not for reports."""
+def scene_walls(scene) -> tuple[np.ndarray, np.ndarray]:
+    """(wall of each triangle, triangle areas): the walls of ``evaluate.group_triangles``,
+    the one wall rule (§8: one polygon of a cell, or a set of coplanar, connected triangles),
+    numbered over the whole scene; −1 for a degenerate triangle (in no wall)."""
     import numpy as np
 
-    tri = scene.triangles
-    p = scene.positions
-    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
-    cross = np.cross(b - a, c - a)
-    area = np.linalg.norm(cross, axis=1) / 2.0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        normal = cross / (2.0 * area)[:, None]
-    key = np.column_stack([
-        scene.cell_of_triangle,
-        np.round(np.nan_to_num(normal) * 1e3).astype(np.int64),
-        np.round(np.nan_to_num((normal * a).sum(axis=1)) * 1e2).astype(np.int64),
-    ])
-    _, wall = np.unique(key, axis=0, return_inverse=True)
-    return np.asarray(wall).reshape(-1), area
+    from .evaluate import group_triangles
+    from .methods import scene_frames
+
+    fr = scene_frames(scene)
+    wall = np.full(scene.n_triangles, -1, np.int64)
+    area = np.zeros(scene.n_triangles)
+    ts = scene.triangle_start
+    number = 0
+    for c in range(scene.n_cells):
+        s, e = int(scene.vertex_start[c]), int(scene.vertex_start[c + 1])
+        t0, t1 = int(ts[c]), int(ts[c + 1])
+        if t0 == t1:
+            continue
+        geometry = group_triangles(fr.lp[:, s:e].T, scene.triangles[t0:t1] - s, int(scene.cell_ids[c]))
+        for w in geometry.walls:
+            wall[t0 + w.triangle_rows] = number
+            area[t0 + w.triangle_rows] = w.triangle_areas
+            number += 1
+    return wall, area
 
 
 def wall_means(scene, colors: np.ndarray, walls: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
@@ -419,7 +423,9 @@ def wall_means(scene, colors: np.ndarray, walls: tuple[np.ndarray, np.ndarray]) 
     import numpy as np
 
     wall, area = walls
-    tri_mean = colors[scene.triangles].mean(axis=1)
+    used = wall >= 0
+    wall, area = wall[used], area[used]
+    tri_mean = colors[scene.triangles[used]].mean(axis=1)
     n = int(wall.max()) + 1 if wall.size else 0
     out = np.zeros((n, 3))
     for k in range(3):
@@ -517,7 +523,7 @@ def method_benchmark(
         if progress:
             progress(f"{scene_name}: reference")
         full_ref = METHODS["culled" if big else "exact"](scene, options)
-        walls = plane_walls(scene)
+        walls = scene_walls(scene)
         ref_walls = wall_means(scene, full_ref, walls)
         exact_median = None
         for name in names:
@@ -546,7 +552,7 @@ def method_benchmark(
             assert exact_median is not None
             if sampled:
                 ref = full_ref[rows_of]
-                sample_walls = plane_walls(sample)
+                sample_walls = scene_walls(sample)
                 wall_err = ErrorStats.of(wall_means(sample, result, sample_walls), wall_means(sample, ref, sample_walls))
                 note = f"{len(cells)} of {scene.n_cells} cells, time scaled ×{scale:.1f}"
             else:

@@ -16,7 +16,6 @@ Section numbers (§n) refer to ``docs/lighting-models.md``.
 from __future__ import annotations
 
 import math
-from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -316,46 +315,83 @@ def group_triangles(
     weld = np.asarray(weld).reshape(-1)
     welded = weld[tri] if tri.size else tri
 
-    by_edge: dict[tuple[int, int], list[int]] = defaultdict(list)
-    for t in np.flatnonzero(usable):
-        w0, w1, w2 = (int(x) for x in welded[t])
-        for p, q in ((w0, w1), (w1, w2), (w2, w0)):
-            if p != q:
-                by_edge[(min(p, q), max(p, q))].append(int(t))
-
+    neighbours, start = _edge_neighbours(welded, usable)
     cos_tol = math.cos(math.radians(COPLANAR_ANGLE_DEG))
     owner = np.full(tri.shape[0], -1, dtype=np.int64)
     walls: list[Wall] = []
+    corners = pos[tri] if tri.size else np.zeros((0, 3, 3))
+    # a wall is the seed's edge-connected component among the free triangles that pass the
+    # seed's tests; the tests compare with the seed only, so the set does not depend on the
+    # order the component is walked in: a whole frontier is taken at once
     for seed in np.flatnonzero(usable):
         if owner[seed] >= 0:
             continue
         number = len(walls)
         n0 = normal[seed]
         offset0 = float(n0 @ a[seed])
-        members = [int(seed)]
         owner[seed] = number
-        frontier = [int(seed)]
-        while frontier:
-            t = frontier.pop()
-            w0, w1, w2 = (int(x) for x in welded[t])
-            for p, q in ((w0, w1), (w1, w2), (w2, w0)):
-                for other in by_edge.get((min(p, q), max(p, q)), ()):
-                    if owner[other] >= 0:
-                        continue
-                    if normal[other] @ n0 < cos_tol:
-                        continue
-                    if np.abs(pos[tri[other]] @ n0 - offset0).max() > PLANE_OFFSET_M:
-                        continue
-                    owner[other] = number
-                    members.append(other)
-                    frontier.append(other)
-        rows = np.array(sorted(members), dtype=np.int64)
+        members = [np.array([seed], dtype=np.int64)]
+        frontier = members[0]
+        while frontier.size:
+            lo, hi = start[frontier], start[frontier + 1]
+            counts = hi - lo
+            if not counts.sum():
+                break
+            index = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(counts.sum())
+            other = np.unique(neighbours[index])
+            other = other[owner[other] < 0]
+            if other.size == 0:
+                break
+            facing = normal[other] @ n0
+            c = corners[other]
+            off = np.abs(c[:, :, 0] * n0[0] + c[:, :, 1] * n0[1] + c[:, :, 2] * n0[2] - offset0).max(axis=1)
+            # written as "not rejected", as a NaN passes the walk's tests
+            take = other[~(facing < cos_tol) & ~(off > PLANE_OFFSET_M)]
+            owner[take] = number
+            members.append(take)
+            frontier = take
+        rows = np.sort(np.concatenate(members))
         walls.append(Wall(
             name=f"{label}/w{number}", cell_id=cell_id, number=number,
             triangles=tri[rows], triangle_rows=rows, triangle_areas=area[rows],
             normal=n0.copy(), offset=offset0,
         ))
     return CellGeometry(cell_id, label, tuple(walls), np.flatnonzero(~usable).astype(np.int64))
+
+
+def _edge_neighbours(welded: NDArray[np.int64], usable: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """For each triangle, the usable triangles that share one of its (welded) edges, as a
+    CSR list: neighbours[start[t]:start[t+1]] (a usable triangle only; an edge whose two
+    ends weld together joins nothing)."""
+    n = welded.shape[0]
+    rows = np.flatnonzero(usable)
+    if rows.size == 0:
+        return np.zeros(0, np.int64), np.zeros(n + 1, np.int64)
+    w = welded[rows]
+    p = w[:, [0, 1, 2]].reshape(-1)
+    q = w[:, [1, 2, 0]].reshape(-1)
+    owner = np.repeat(rows, 3)
+    keep = p != q
+    p, q, owner = p[keep], q[keep], owner[keep]
+    key = np.minimum(p, q) * (int(welded.max()) + 1 if welded.size else 1) + np.maximum(p, q)
+    order = np.argsort(key, kind="stable")
+    key, owner = key[order], owner[order]
+    src, dst = [], []
+    for off in range(1, key.size):
+        same = key[off:] == key[:-off]
+        if not same.any():
+            break
+        a, b = owner[:-off][same], owner[off:][same]
+        src += [a, b]
+        dst += [b, a]
+    if not src:
+        return np.zeros(0, np.int64), np.zeros(n + 1, np.int64)
+    src_a, dst_a = np.concatenate(src), np.concatenate(dst)
+    ok = src_a != dst_a
+    src_a, dst_a = src_a[ok], dst_a[ok]
+    by = np.argsort(src_a, kind="stable")
+    start = np.concatenate([[0], np.cumsum(np.bincount(src_a, minlength=n))]).astype(np.int64)
+    return dst_a[by].astype(np.int64), start
 
 
 def group_walls(cell: Cell, label: str | None = None) -> CellGeometry:

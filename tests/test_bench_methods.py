@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from aclight import bench
 from aclight import scenegen as sg
 from aclight.auto import choose
-from aclight.bench import ErrorStats, MethodRow, fastest_within, pareto_front, plane_walls, target_checks, wall_means
+from aclight.bench import ErrorStats, MethodRow, fastest_within, pareto_front, scene_walls, target_checks, wall_means
 from aclight.charts import write_charts
 from aclight.cli import EXIT_OK, EXIT_USAGE, app
 from aclight.engines import LightArrays
@@ -85,9 +85,9 @@ def one_box(size=(3.0, 2.0, 1.5), spacing=0.5, quaternion=(1.0, 0.0, 0.0, 0.0), 
 
 
 @pytest.mark.parametrize("quaternion", [(1.0, 0.0, 0.0, 0.0), sg.z_quaternion(0.7)])
-def test_plane_walls_of_a_box_are_its_six_faces(quaternion):
+def test_scene_walls_of_a_box_are_its_six_faces(quaternion):
     s = one_box(quaternion=quaternion)
-    wall, area = plane_walls(s)
+    wall, area = scene_walls(s)
     assert wall.shape == (s.n_triangles,) and area.shape == (s.n_triangles,)
     assert len(np.unique(wall)) == 6
     per_wall = np.bincount(wall, weights=area)
@@ -95,12 +95,12 @@ def test_plane_walls_of_a_box_are_its_six_faces(quaternion):
     np.testing.assert_allclose(np.sort(per_wall), [3.0, 3.0, 4.5, 4.5, 6.0, 6.0], rtol=1e-9)
 
 
-def test_plane_walls_keep_cells_apart():
+def test_scene_walls_keep_cells_apart():
     mesh = sg.box_cell((2.0, 2.0, 2.0), 1.0)
     # the same box twice at the same place: the same planes, but two cells
     s = sg.assemble("two", "", [mesh, mesh], [(1.0, 0.0, 0.0, 0.0)] * 2, [(0.0, 0.0, 0.0)] * 2,
                     LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
-    wall, _ = plane_walls(s)
+    wall, _ = scene_walls(s)
     assert len(np.unique(wall)) == 12
     assert not set(wall[s.cell_of_triangle == 0]) & set(wall[s.cell_of_triangle == 1])
 
@@ -108,26 +108,40 @@ def test_plane_walls_keep_cells_apart():
 def test_wall_means_of_a_constant_colour_are_that_colour():
     s = one_box(quaternion=sg.z_quaternion(1.1))
     colour = np.array([0.3, 0.55, 0.8])
-    means = wall_means(s, np.tile(colour, (s.n_vertices, 1)), plane_walls(s))
+    means = wall_means(s, np.tile(colour, (s.n_vertices, 1)), scene_walls(s))
     assert means.shape == (6, 3)
     np.testing.assert_allclose(means, np.tile(colour, (6, 1)), rtol=0, atol=1e-12)
 
 
-def test_wall_means_weight_triangles_by_area():
-    # two coplanar triangles on z = 0 (one wall: same plane, not touching): area 1 and 0.5
+def _two_triangles(second):
     pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0],
                     [3.0, 0.0, 0.0], [4.0, 0.0, 0.0], [3.0, 1.0, 0.0]])
     nrm = np.tile([0.0, 0.0, 1.0], (6, 1))
-    tri = np.array([[0, 1, 2], [3, 4, 5]])
-    s = sg.assemble("two triangles", "", [(pos, nrm, tri)], [(1.0, 0.0, 0.0, 0.0)], [(0.0, 0.0, 0.0)],
-                    LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
-    walls = plane_walls(s)
+    tri = np.array([[0, 1, 2], second])
+    return sg.assemble("two triangles", "", [(pos, nrm, tri)], [(1.0, 0.0, 0.0, 0.0)], [(0.0, 0.0, 0.0)],
+                       LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
+
+
+def test_wall_means_weight_triangles_by_area():
+    # two coplanar triangles on z = 0 sharing the edge (2,0)-(0,1): one wall, areas 1 and 0.5
+    s = _two_triangles([1, 3, 2])
+    walls = scene_walls(s)
     np.testing.assert_array_equal(walls[0], [0, 0])
     np.testing.assert_allclose(walls[1], [1.0, 0.5])
-    colors = np.array([[0.0, 1.0, 0.0], [0.3, 1.0, 0.0], [0.6, 1.0, 0.0],  # triangle mean (0.3, 1, 0)
-                       [0.9, 0.0, 0.3], [0.9, 0.0, 0.3], [0.9, 0.0, 0.3]])  # (0.9, 0, 0.3)
+    colors = np.array([[0.0, 1.0, 0.0], [0.3, 1.0, 0.0], [0.6, 1.0, 0.0],  # triangle 0 mean (0.3, 1, 0)
+                       [0.9, 0.0, 0.3], [0.5, 0.5, 0.5], [0.5, 0.5, 0.5]])
+    # triangle 1 (vertices 1, 3, 2): mean (0.6, 2/3, 0.1)
     means = wall_means(s, colors, walls)
-    np.testing.assert_allclose(means, [[(1.0 * 0.3 + 0.5 * 0.9) / 1.5, 1.0 / 1.5, 0.5 * 0.3 / 1.5]], atol=1e-12)
+    np.testing.assert_allclose(means, [[(1.0 * 0.3 + 0.5 * 0.6) / 1.5, (1.0 + 0.5 * 2 / 3) / 1.5, 0.05 / 1.5]],
+                               atol=1e-12)
+
+
+def test_coplanar_triangles_that_do_not_touch_are_two_walls():
+    # the one wall rule (§8: coplanar and connected), as eval and diff read walls
+    s = _two_triangles([3, 4, 5])
+    wall, area = scene_walls(s)
+    np.testing.assert_array_equal(wall, [0, 1])
+    np.testing.assert_allclose(area, [1.0, 0.5])
 
 
 # ----------------------------------------------------------------------------- front, targets
@@ -394,11 +408,20 @@ def test_cli_eval_explains_the_method():
 
 def test_cli_diff_takes_a_method():
     needs_hall()
-    result = run("diff", HALL, "--method", "select8", "--json")
+    result = run("diff", HALL, "--method", "culled", "--json")
     assert result.exit_code in (0, 1), result.output
     doc = json.loads(result.stdout)
-    assert doc["method"]["chosen"] == "select8"
-    assert doc["method"]["reasons"] == ["select8: asked for with --method"]
+    assert doc["method"]["chosen"] == "culled"
+    assert doc["method"]["reasons"] == ["culled: asked for with --method"]
+    # culled gives every engine's own bits: the same walls as exact
+    exact = json.loads(run("diff", HALL, "--method", "exact", "--json").stdout)
+    assert doc["walls"] == exact["walls"]
+    # a retail-only method against acdream (diff's default b): one line, exit 2
+    refused = run("diff", HALL, "--method", "select8")
+    assert refused.exit_code == 2
+    assert "cannot evaluate engine acdream" in flat(refused.stderr) and "Traceback" not in refused.output
+    retail_only = run("diff", HALL, "--method", "select8", "--b", "d3d-naive", "--json")
+    assert retail_only.exit_code == 2
     auto = json.loads(run("diff", HALL, "--json").stdout)
     assert auto["method"]["chosen"] == "exact" and auto["method"]["tolerance_steps"] == 0.5
 
