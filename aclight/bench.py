@@ -382,6 +382,8 @@ class MethodRow:
     note: str = ""
     bound_steps: float | None = None
     """The method's error bound on this scene (``aclight.auto.bounds``); None for auto."""
+    engine: str = "retail"
+    """The engine the method evaluated (its errors are against that engine's exact)."""
 
     @property
     def pairs(self) -> int:
@@ -486,92 +488,157 @@ def _sample_cells(scene, pairs: float) -> list[int]:
     return sorted({int(c) for c in np.linspace(0, scene.n_cells - 1, min(want, scene.n_cells)).round()})
 
 
+REFERENCE = "compiled C (refbake.c)"
+"""The row name of the compiled reference (``aclight.refbake``)."""
+
+
 def method_benchmark(
     scenes: dict, methods: list[str] | None = None, runs: int = 5, options=None,
     tolerance_steps: float | None = None, budget_s: float = 10.0, progress=None,
+    engines: list[str] | None = None, reference: bool = True, notes: list[str] | None = None,
 ) -> list[MethodRow]:
-    """Every method on every scene (name -> SceneArrays): median time of ``runs`` (one run
-    when a run takes more than ``budget_s`` / ``runs``), speed-up over exact, dense-equivalent
-    pairs/s, and the error against exact per vertex and per wall. ``auto`` runs as a method
-    of its own and the method it picks is marked. On a scene above ``EXACT_FULL_PAIRS`` the
-    dense methods run on a sample of cells (see there); their rows say so."""
+    """Every method on every scene (name -> SceneArrays) for every engine it serves (default:
+    every engine): median time of ``runs`` (one run when a run takes more than ``budget_s`` /
+    ``runs``), speed-up over exact, dense-equivalent pairs/s, and the error against the
+    engine's exact result per vertex and per wall (the first light-set member: acdream's D-2
+    family runs every member, the errors are the first's). ``auto`` runs as a method of its
+    own and the method it picks is marked. On a scene above ``EXACT_FULL_PAIRS`` the dense
+    methods run on a sample of cells (see there); their rows say so. With ``reference``,
+    retail's rows on each scene the compiled reference can take are followed by its row
+    (``aclight.refbake``); why it could not run goes to ``notes``."""
     import statistics
 
     import numpy as np
 
     from .auto import DEFAULT_TOLERANCE_STEPS, bounds, choose, scene_facts
-    from .engines import DEFAULT_OPTIONS
+    from .engines import DEFAULT_OPTIONS, ENGINES
     from .methods import METHODS
 
     options = DEFAULT_OPTIONS if options is None else options
     tolerance = DEFAULT_TOLERANCE_STEPS if tolerance_steps is None else tolerance_steps
-    names = list(METHODS) + ["auto"] if methods is None else list(methods)
+    asked = list(METHODS) + ["auto"] if methods is None else list(methods)
     # exact runs first whatever the order asked: every speed-up is over its time
-    names = ["exact"] + [n for n in dict.fromkeys(names) if n != "exact"]
+    asked = ["exact"] + [n for n in dict.fromkeys(asked) if n != "exact"]
+    engine_names = list(ENGINES) if engines is None else list(engines)
+    notes = [] if notes is None else notes
+    build = None
+    if reference:
+        from . import refbake
+
+        build = refbake.build()
+        if build.library is None:
+            notes.append(build.note)
+    _warm_kernel(notes)
     rows: list[MethodRow] = []
     for scene_name, scene in scenes.items():
-        choice = choose(scene, options, tolerance)
-        # choose took the full facts unless the scene was small: reuse them then
-        full = choice.facts.reachable_pairs is not None
-        bound = bounds(choice.facts if full else scene_facts(scene, options))
-        n_lights = choice.facts.lights
-        big = scene.n_vertices * n_lights > EXACT_FULL_PAIRS
-        if big:
+        walls = scene_walls(scene)
+        big_pairs = scene.n_vertices * len(scene.lights) > EXACT_FULL_PAIRS
+        if big_pairs:
             cells = _sample_cells(scene, EXACT_FULL_PAIRS / 8)
             sample = scene.subset(cells)
             rows_of = np.concatenate([np.arange(scene.vertex_start[c], scene.vertex_start[c + 1]) for c in cells])
-        if progress:
-            progress(f"{scene_name}: reference")
-        full_ref = METHODS["culled" if big else "exact"](scene, options)
-        walls = scene_walls(scene)
-        ref_walls = wall_means(scene, full_ref, walls)
-        exact_median = None
-        for name in names:
+            sample_walls = scene_walls(sample)
+        for engine in engine_names:
+            names = [n for n in asked if n == "auto" or METHODS[n].serves(engine)]
+            choice = choose(scene, options, tolerance, engine)
+            # choose took the full facts unless the scene was small: reuse them then
+            full = choice.facts.reachable_pairs is not None
+            bound = bounds(choice.facts if full else scene_facts(scene, options), engine)
+            n_lights = choice.facts.lights
+            big = big_pairs
             if progress:
-                progress(f"{scene_name}: {name}")
-            sampled = big and name in SLOW_METHODS
-            target = sample if sampled else scene
-            if name == "auto":
-                fn = lambda: choose(scene, options, tolerance).run(scene, options)  # noqa: E731
-            else:
-                method = METHODS[name]
-                fn = lambda method=method, target=target: method(target, options)  # noqa: E731
-            times, result = _timed(fn, 1)
-            more = max(0, runs - 1) if times[0] * runs <= budget_s else 0
-            if more and times[0] < FAST_RUN_S:
-                # a run of milliseconds is mostly timer and cache noise: take more of them
-                more = max(more, min(FAST_RUNS, int(FAST_RUN_S * runs / max(times[0], 1e-6))))
-            if more:
-                extra, result = _timed(fn, more)
-                times += extra
-            scale = scene.n_vertices / sample.n_vertices if sampled else 1.0
-            times = [t * scale for t in times]
-            median = statistics.median(times)
-            if name == "exact":
-                exact_median = median
-            assert exact_median is not None
-            if sampled:
-                ref = full_ref[rows_of]
-                sample_walls = scene_walls(sample)
-                wall_err = ErrorStats.of(wall_means(sample, result, sample_walls), wall_means(sample, ref, sample_walls))
-                note = f"{len(cells)} of {scene.n_cells} cells, time scaled ×{scale:.1f}"
-            else:
-                ref = full_ref
-                wall_err = ErrorStats.of(wall_means(scene, result, walls), ref_walls)
-                note = ""
-            if name == "auto":
-                note = f"chose {choice.method}"
-            elif big and name == "culled":
-                note = "the error reference here"
-            rows.append(MethodRow(
-                scene=scene_name, method=name, vertices=scene.n_vertices, lights=n_lights,
-                runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
-                speedup=exact_median / median, pairs_per_s=scene.n_vertices * n_lights / median,
-                vertex_error=ErrorStats.of(result, ref), wall_error=wall_err,
-                chosen_by_auto=name == choice.method, note=note,
-                bound_steps=None if name == "auto" else bound.get(name),
-            ))
+                progress(f"{scene_name}: {engine} reference")
+            full_ref = METHODS["culled" if big else "exact"](scene, options, engine)
+            ref_walls = wall_means(scene, full_ref, walls)
+            exact_median = None
+            for name in names:
+                if progress:
+                    progress(f"{scene_name}: {engine} {name}")
+                sampled = big and name in SLOW_METHODS
+                target = sample if sampled else scene
+                if name == "auto":
+                    fn = lambda engine=engine: choose(scene, options, tolerance, engine).run(scene, options)  # noqa: E731
+                else:
+                    method = METHODS[name]
+                    fn = lambda method=method, target=target, engine=engine: method(target, options, engine)  # noqa: E731
+                times, result = _repeat(fn, runs, budget_s)
+                scale = scene.n_vertices / sample.n_vertices if sampled else 1.0
+                times = [t * scale for t in times]
+                median = statistics.median(times)
+                if name == "exact":
+                    exact_median = median
+                assert exact_median is not None
+                if sampled:
+                    ref = full_ref[rows_of]
+                    wall_err = ErrorStats.of(wall_means(sample, result, sample_walls),
+                                             wall_means(sample, ref, sample_walls))
+                    note = f"{len(cells)} of {scene.n_cells} cells, time scaled ×{scale:.1f}"
+                else:
+                    ref = full_ref
+                    wall_err = ErrorStats.of(wall_means(scene, result, walls), ref_walls)
+                    note = ""
+                if name == "auto":
+                    note = f"chose {choice.method}"
+                elif big and name == "culled":
+                    note = "the error reference here"
+                if engine != "retail":
+                    note = f"{engine}; {note}" if note else engine
+                rows.append(MethodRow(
+                    scene=scene_name, method=name, vertices=scene.n_vertices, lights=n_lights,
+                    runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
+                    speedup=exact_median / median, pairs_per_s=scene.n_vertices * n_lights / median,
+                    vertex_error=ErrorStats.of(result, ref), wall_error=wall_err,
+                    chosen_by_auto=name == choice.method, note=note,
+                    bound_steps=None if name == "auto" else bound.get(name), engine=engine,
+                ))
+            if engine == "retail" and build is not None and build.library is not None:
+                from . import refbake
+
+                why = refbake.supports(scene)
+                if why is not None:
+                    notes.append(f"{scene_name}: {why}")
+                    continue
+                prepared = refbake.prepare(scene, options)
+                times, (result, pairs) = _repeat(lambda: refbake.run(build.library, prepared), runs, budget_s)
+                result = np.array(result)
+                median = statistics.median(times)
+                assert exact_median is not None
+                rows.append(MethodRow(
+                    scene=scene_name, method=REFERENCE, vertices=scene.n_vertices, lights=n_lights,
+                    runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
+                    speedup=exact_median / median, pairs_per_s=scene.n_vertices * n_lights / median,
+                    vertex_error=ErrorStats.of(result, full_ref),
+                    wall_error=ErrorStats.of(wall_means(scene, result, walls), ref_walls),
+                    note=f"{build.compiler} {' '.join(refbake.CFLAGS[:2])}; {pairs / max(1, scene.n_vertices):.1f}"
+                         " pairs a vertex", engine="retail",
+                ))
     return rows
+
+
+def _repeat(fn, runs: int, budget_s: float) -> tuple[list[float], object]:
+    """``fn`` timed ``runs`` times (one run when a run takes more than ``budget_s`` / ``runs``;
+    more runs when it is faster than ``FAST_RUN_S``); the times and the last result."""
+    times, result = _timed(fn, 1)
+    more = max(0, runs - 1) if times[0] * runs <= budget_s else 0
+    if more and times[0] < FAST_RUN_S:
+        # a run of milliseconds is mostly timer and cache noise: take more of them
+        more = max(more, min(FAST_RUNS, int(FAST_RUN_S * runs / max(times[0], 1e-6))))
+    if more:
+        extra, result = _timed(fn, more)
+        times += extra
+    return times, result
+
+
+def _warm_kernel(notes: list[str]) -> None:
+    """Build or load culled's compiled kernel before any clock starts, and say what it took."""
+    from . import kernels
+
+    seconds = kernels.warm_up()
+    if seconds is None:
+        notes.append("numba is not installed (or ACLIGHT_NO_NUMBA is set): culled runs its numpy path")
+    else:
+        notes.append(f"culled's compiled kernel: numba import and build (or cache load) took {seconds:.2f} s in this"
+                     " process, before the clocks; the medians leave it out")
 
 
 def pareto_front(rows: list[MethodRow]) -> list[MethodRow]:
@@ -591,7 +658,7 @@ def fastest_within(rows: list[MethodRow], tolerance_steps: float, bounded: bool 
     """The fastest row (not auto itself) whose worst vertex error on this scene is within the
     tolerance; with ``bounded``, whose error bound is too (a method that promises it, not one
     that happened to land inside it here)."""
-    ok = [r for r in rows if r.method != "auto" and not r.vertex_error.nonfinite
+    ok = [r for r in rows if r.method not in ("auto", REFERENCE) and not r.vertex_error.nonfinite
           and r.vertex_error.max <= tolerance_steps
           and (not bounded or (r.bound_steps is not None and r.bound_steps <= tolerance_steps))]
     return min(ok, key=lambda r: r.median_s) if ok else None
@@ -602,19 +669,27 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
     """(target, measured, needed, met) for each target the rows can answer."""
     checks = []
     for r in rows:
-        if r.method == "culled" and r.scene in ("town", "dungeon"):
+        if r.method == "culled" and r.scene in ("town", "dungeon") and r.engine == "retail":
             ratio = r.pairs_per_s / CULLED_TARGET_PAIRS_S
             checks.append((f"culled on {r.scene}: dense-equivalent pairs/s ÷ 2.6e8",
                            f"{ratio:.2f}× ({r.pairs_per_s:.3g}/s; {r.speedup:.1f}× exact,"
                            f" {r.pairs_per_s / ceiling:.2f}× numpy's ceiling)",
                            "≥ 1", ratio >= 1))
+            native = next((o for o in rows if o.scene == r.scene and o.method == REFERENCE), None)
+            if native is not None:
+                ratio = r.median_s / native.median_s
+                exact_bits = r.vertex_error.max == 0 and not r.vertex_error.nonfinite
+                checks.append((f"culled on {r.scene} ÷ the compiled C reference (medians), bytes equal to exact",
+                               f"{ratio:.2f}× ({r.median_s * 1e3:.1f} ms against {native.median_s * 1e3:.1f} ms);"
+                               f" error {r.vertex_error.max:g} steps",
+                               "≤ 1×, 0 steps", ratio <= 1 and exact_bits))
         if r.method == "float32" and r.scene == "spread":
             ratio = r.pairs_per_s / FLOAT32_TARGET_PAIRS_S
             checks.append((f"float32 dense on {r.scene}: pairs/s ÷ 1.3e8",
                            f"{ratio:.2f}× ({r.pairs_per_s:.3g}/s; {r.pairs_per_s / ceiling:.2f}× numpy's"
                            f" ceiling, {r.speedup:.1f}× exact)", "≥ 1", ratio >= 1))
-    for scene in dict.fromkeys(r.scene for r in rows):
-        mine = [r for r in rows if r.scene == scene]
+    for scene, engine in dict.fromkeys((r.scene, r.engine) for r in rows):
+        mine = [r for r in rows if r.scene == scene and r.engine == engine and r.method != REFERENCE]
         auto = next((r for r in mine if r.method == "auto"), None)
         best = fastest_within(mine, tolerance_steps, bounded=True)
         if auto is None or best is None:
@@ -626,7 +701,8 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
         if measured is not None and measured.method != best.method:
             aside = (f"; {auto.median_s / measured.median_s:.2f}× {measured.method}, which has no"
                      " bound but landed within it here")
-        checks.append((f"auto on {scene} ({auto.note}) ÷ fastest bounded within tolerance ({best.method})",
+        on = scene if engine == "retail" else f"{scene}, {engine}"
+        checks.append((f"auto on {on} ({auto.note}) ÷ fastest bounded within tolerance ({best.method})",
                        f"{ratio:.2f}×, error {auto.vertex_error.max:.3g} steps{aside}",
                        f"≤ {AUTO_SLACK:.2f}×, ≤ {tolerance_steps:g} steps", ratio <= AUTO_SLACK and within))
     if peak_rss_mb is not None and any(r.scene == "dungeon" for r in rows):

@@ -24,6 +24,7 @@ FORMATS = (".png", ".svg")
 
 def write_charts(rows: Sequence[MethodRow], path: str | Path) -> Path:
     """Draw both charts into ``path`` (.png or .svg); returns the path written."""
+    rows = [r for r in rows if r.engine == "retail"]  # the charts compare methods on retail
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
         raise InputError(f"{path}: a chart is written as {' or '.join(FORMATS)}; got {path.suffix or 'no suffix'!r}")

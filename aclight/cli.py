@@ -1011,6 +1011,11 @@ def bench_methods(
         typer.Option("--method", "-m", callback=lambda v: [_method_choice(x) for x in v or []],
                      help="Methods to run (repeat; default: all and auto)."),
     ] = None,
+    engine: Annotated[
+        Optional[list[str]],
+        typer.Option("--engine", "-e", callback=lambda v: [_Choices.engine(x) for x in v or []],
+                     help="Engines to evaluate (repeat; default: every engine; each with the methods that serve it)."),
+    ] = None,
     runs: Annotated[int, typer.Option(help="Runs a method to take the median of.")] = 5,
     chart: Annotated[Optional[Path], typer.Option("--chart", help="Write the charts here (.png or .svg).")] = None,
     tolerance: Annotated[float, typer.Option(help="auto's tolerance, 8-bit steps.")] = 0.5,
@@ -1038,9 +1043,10 @@ def bench_methods(
     with Progress(console=err, transient=True, disable=as_json or not err.is_terminal) as bar:
         task = bar.add_task("bench", total=None)
         ceiling = bench.numpy_ceiling()
+        notes: list[str] = []
         rows = bench.method_benchmark(
             scenes, chosen, runs=runs, tolerance_steps=tolerance,
-            progress=lambda what: bar.update(task, description=what),
+            progress=lambda what: bar.update(task, description=what), engines=list(engine or []) or None, notes=notes,
         )
         bar.update(task, description="fragment clamp")
         fragments = bench.fragment_benchmark(scenes, runs=runs)
@@ -1059,6 +1065,7 @@ def bench_methods(
             "rows": [r.as_dict() for r in rows],
             "fragment_rows": [r.as_dict() for r in fragments],
             "targets": [dict(zip(("target", "measured", "needed", "met"), c)) for c in checks],
+            "notes": notes,
         }
         _json_dump(_dumps(doc))
         return
@@ -1067,6 +1074,8 @@ def bench_methods(
         out.print(report.fragment_table(fragments))
     if checks:
         out.print(report.targets_view(checks))
+    for note in notes:
+        out.print(note, markup=False, soft_wrap=True)
     if chart is not None:
         out.print(f"charts written to {chart}", markup=False, soft_wrap=True)
 
