@@ -598,8 +598,9 @@ def method_benchmark(
                 if why is not None:
                     notes.append(f"{scene_name}: {why}")
                     continue
-                prepared = refbake.prepare(scene, options)
-                times, (result, pairs) = _repeat(lambda: refbake.run(build.library, prepared), runs, budget_s)
+                # like culled, each run starts from the scene's arrays (placements as quaternions)
+                times, (result, pairs) = _repeat(
+                    lambda: refbake.run(build.library, refbake.prepare(scene, options)), runs, budget_s)
                 result = np.array(result)
                 median = statistics.median(times)
                 assert exact_median is not None

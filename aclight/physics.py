@@ -48,27 +48,53 @@ def point_geometry(px, py, pz, nx, ny, nz, lx, ly, lz):
     return n_dot_d, d2, np.sqrt(d2)
 
 
-def bake_point_scale(n_dot_d, d2, d, reach, intensity, wrap):
-    """`calc_point_light` (§2, steps 1-6); also acdream's static light (§5, with N̂ for N).
+def bake_point_weight(n_dot_d, d, wrap):
+    """§2 step 2: w = (0.5·d + N·D) / 1.5 (``wrap``); acdream's OBJECT mode takes w = N·D
+    (bug D-3, §5)."""
+    return (0.5 * d + n_dot_d) / 1.5 if wrap else n_dot_d
 
-        w = (0.5·d + N·D) / 1.5          (``wrap``; acdream's OBJECT mode: w = N·D, bug D-3)
+
+def bake_point_gate(w, d, reach):
+    """§2: the bake's point light counts only where d < R (strict) and w > 0 (strict)."""
+    return (d < reach) & (w > 0.0)
+
+
+def bake_point_falloff(w, d2, d, reach, intensity):
+    """§2 steps 3-6, where the gate passes:
+
         a = w / d          if d² ≤ 1
             w / (d²·d)     otherwise
         s = a · (1 − d/R) · I
 
-    Returns (s, gate): the light counts only where d < R (strict) and w > 0 (strict), so at
-    d = 0 (w = 0) it drops out, and a zero N gives w = d/3 > 0 (the vertex glows). R is the
-    bake's 1.3·F (``BAKE_RANGE_PER_FALLOFF``)."""
-    w = (0.5 * d + n_dot_d) / 1.5 if wrap else n_dot_d
-    gate = (d < reach) & (w > 0.0)
-    a = select(d2 <= 1.0, w / d, w / (d2 * d))
-    return a * (1.0 - d / reach) * intensity, gate
+    (one division: the denominator is chosen, then divided by)."""
+    return w / select(d2 <= 1.0, d, d2 * d) * (1.0 - d / reach) * intensity
+
+
+def bake_point_scale(n_dot_d, d2, d, reach, intensity, wrap):
+    """`calc_point_light` (§2, steps 1-6); also acdream's static light (§5, with N̂ for N):
+    ``bake_point_weight``, ``bake_point_gate``, ``bake_point_falloff``.
+
+    Returns (s, gate). At d = 0, w = 0 and the light drops out; a zero N gives w = d/3 > 0
+    (the vertex glows). R is the bake's 1.3·F (``BAKE_RANGE_PER_FALLOFF``)."""
+    w = bake_point_weight(n_dot_d, d, wrap)
+    return bake_point_falloff(w, d2, d, reach, intensity), bake_point_gate(w, d, reach)
 
 
 def bake_point_channel(s, gate, c):
     """§2 step 7: the term of one colour channel c, min(s·c, c) where the gate passes, else
     0 (each light capped on its own, before the sum)."""
     return select(gate, np.minimum(s * c, c), 0.0)
+
+
+def hardware_point_gate(d, reach, normal_ok):
+    """§3: a D3D point light counts where 0 < d < Range (strict) and the normal is not zero
+    (model choice: at d = 0, or with a zero normal, it adds 0)."""
+    return (d > 0.0) & (d < reach) & normal_ok
+
+
+def hardware_point_falloff(n_dot_d, d, intensity, min_distance):
+    """§3, where the gate passes: I · max(0, N̂·D/d) / max(d, min_distance)."""
+    return intensity * np.maximum(n_dot_d / d, 0.0) / np.maximum(d, min_distance)
 
 
 def hardware_point_scale(n_dot_d, d, reach, intensity, min_distance, normal_ok):
@@ -80,8 +106,8 @@ def hardware_point_scale(n_dot_d, d, reach, intensity, min_distance, normal_ok):
     max(d, 10⁻³ m), ``DYNAMIC_MIN_DISTANCE``; retail by d, ``min_distance`` 0). N̂ must be
     the unit normal (D3DRS_NORMALIZENORMALS). Model choice (§3): at d = 0, or where the
     normal is zero (``normal_ok`` False), the light adds 0. A channel's term is scale·c."""
-    gate = (d > 0.0) & (d < reach) & normal_ok
-    return select(gate, intensity * np.maximum(n_dot_d / d, 0.0) / np.maximum(d, min_distance), 0.0)
+    return select(hardware_point_gate(d, reach, normal_ok),
+                  hardware_point_falloff(n_dot_d, d, intensity, min_distance), 0.0)
 
 
 def bake_directional_scale(n_dot_h, intensity):
@@ -159,9 +185,14 @@ __all__ = [
     "ambient_byte",
     "bake_directional_scale",
     "bake_point_channel",
+    "bake_point_falloff",
+    "bake_point_gate",
     "bake_point_scale",
+    "bake_point_weight",
     "cone_passes",
     "hardware_directional_scale",
+    "hardware_point_falloff",
+    "hardware_point_gate",
     "hardware_point_scale",
     "point_geometry",
     "saturate",

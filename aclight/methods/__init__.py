@@ -81,8 +81,12 @@ EXACT_ENTRY_TILE = 256
 """``exact``'s tile: 256 entries × 512 vertices, so a tile's (3, k, n) terms and the dozen
 temporaries of a form (~1 MB each) stay near L2 whatever the light count."""
 
-CULL_BLOCK = 8
-"""Vertices per culling block of the compiled kernel (a run of a cell's Morton order)."""
+CULL_BLOCK = 64
+"""Vertices per culling block of the compiled kernel: a run of a cell's vertices in their
+own order (generated and captured meshes list them row by row, so a run is compact enough).
+Measured against the C reference, interleaved, medians of 5 (town / dungeon): blocks of 8:
+1.05 / 0.78, 32: 0.88 / 0.58, 64: 0.96 / 0.54, 128: 0.96 / 0.66; the pair counts differ
+less than the per-block overhead does."""
 
 
 from aclight.auto import MethodUnavailable  # noqa: E402  (auto imports the methods lazily)
