@@ -31,7 +31,7 @@ def d3d_model(positions: FloatArray, lights: LightArrays, env: Environment,
     rows, forms = mo.entries(every, lights, cell_frame=False, point_form=mo.FORM_HARDWARE_POINT, directional=True)
     ambient = ph.ambient_byte(env.ambient) if options.ambient_byte in (None, True) else env.ambient
     return mo.build(
-        NAME, [(rows, forms, False, True, 1.0)], lights=lights, members=("every light",),
+        NAME, [(rows, forms, False, True, 1.0)], lights=lights, members=(NAME,),
         sources=("every light through the hardware form",), cap=None, quantize=False, ambient=ambient,
         sun=None, ambient_first=True, final=mo.FINAL_SATURATE, ignored=every[lights.type == LIGHT_SPOT],
     )
