@@ -818,6 +818,11 @@ def stability(
     quantize: Annotated[
         bool, typer.Option("--quantize/--no-quantize", help="Store the bake as bytes (default off: errors show their size).")
     ] = False,
+    engine: Annotated[
+        Optional[list[str]],
+        typer.Option("--engine", "-e", callback=lambda v: [_Choices.engine(x) for x in v or []],
+                     help="Engines whose methods are mapped (repeat; default: every engine)."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="The map as JSON.")] = False,
 ) -> None:
     """Where each method breaks: method × condition → worst error in 8-bit steps."""
@@ -825,7 +830,7 @@ def stability(
     from .stability import stability_map, stability_table
 
     try:
-        smap = stability_map(method, condition, Options(quantize=quantize))
+        smap = stability_map(method, condition, Options(quantize=quantize), engines=list(engine or []) or None)
     except ChoiceError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
     if as_json:

@@ -118,7 +118,7 @@ AUTO = "auto"
 """The extra row: ``aclight.auto.auto_color``."""
 
 Status = Literal["ok", "non-finite", "refused"]
-ReferenceName = Literal["decimal", "exact"]
+ReferenceName = Literal["decimal", "exact", "engine"]
 
 
 class StabilityError(AclightError, ValueError):
@@ -718,15 +718,46 @@ class StabilityMap(Model):
                           [f"{c.method} × {c.condition}" for c in self.cells])
 
 
-def method_names() -> list[str]:
-    """The rows ``stability_map`` can take: every registered method, then ``auto``."""
-    return [*METHODS, AUTO]
+def row_label(method: str, engine: str = "retail") -> str:
+    """A row of the map: the method's name for retail, ``method@engine`` for another engine."""
+    return method if engine == "retail" else f"{method}@{engine}"
+
+
+def split_label(label: str) -> tuple[str, str]:
+    """(method, engine) of a row label."""
+    method, _, engine = label.partition("@")
+    return method, engine or "retail"
+
+
+def method_names(engines: Sequence[str] | None = None) -> list[str]:
+    """The rows ``stability_map`` can take: for each engine (default: retail alone), every
+    registered method that serves it, then ``auto`` (``row_label``)."""
+    rows = []
+    for engine in (["retail"] if engines is None else engines):
+        rows += [row_label(m, engine) for m in [*METHODS, AUTO] if m == AUTO or METHODS[m].serves(engine)]
+    return rows
+
+
+def engine_reference(scene: SceneArrays, options: Options, engine: str) -> FloatArray:
+    """The engine itself, cell by cell (its first light-set member's colour): the reference of
+    every condition for an engine other than retail (the decimal reference is retail's §2-§4)."""
+    from aclight.engines import get_engine
+
+    out = np.full((scene.n_vertices, 3), np.nan)
+    with np.errstate(all="ignore"):
+        for c in range(scene.n_cells):
+            s, e = int(scene.vertex_start[c]), int(scene.vertex_start[c + 1])
+            if s < e:
+                va, _ = scene.cell(c)
+                out[s:e] = get_engine(engine)(va, scene.lights, scene.env, options).color
+    return out
 
 
 def _run(name: str, scene: SceneArrays, options: Options) -> FloatArray:
-    if name == AUTO:
-        return np.asarray(auto_color(scene, options), dtype=np.float64)
-    return np.asarray(METHODS[name](scene, options), dtype=np.float64)
+    method, engine = split_label(name)
+    if method == AUTO:
+        return np.asarray(auto_color(scene, options, engine), dtype=np.float64)
+    return np.asarray(METHODS[method](scene, options, engine), dtype=np.float64)
 
 
 def _compare(got: FloatArray, ref: FloatArray) -> tuple[float | None, int | None, int, int]:
@@ -764,15 +795,33 @@ def evaluate_cell(method: str, case: Case, options: Options = MAP_OPTIONS,
 
 
 def stability_map(methods: Sequence[str] | None = None, conditions: Sequence[str] | None = None,
-                  options: Options = MAP_OPTIONS) -> StabilityMap:
-    """Every method in ``methods`` (default: ``method_names()``) against every condition in
-    ``conditions`` (default: all of :data:`CONDITIONS`). Unknown names raise
-    ``ChoiceError``."""
-    rows = list(method_names() if methods is None else methods)
+                  options: Options = MAP_OPTIONS, engines: Sequence[str] | None = None) -> StabilityMap:
+    """Every method in ``methods`` (default: all, and ``auto``) for every engine in
+    ``engines`` that it serves (default: every engine; rows ``row_label``) against every
+    condition in ``conditions`` (default: all of :data:`CONDITIONS`). An engine other than
+    retail is compared with itself, run cell by cell (``engine_reference``). Unknown names
+    raise ``ChoiceError``."""
+    from aclight.engines import ENGINES, get_engine
+
+    names = [*METHODS, AUTO]
+    chosen = list(names if methods is None else methods)
+    for m in chosen:
+        if split_label(m)[0] not in names:
+            raise ChoiceError("method", str(m), names)
+    engine_list = list(ENGINES if engines is None else engines)
+    for e in engine_list:
+        get_engine(e)
+    rows = []
+    for m in chosen:
+        if "@" in m:
+            rows.append(m)
+            continue
+        rows += [row_label(m, e) for e in engine_list if m == AUTO or METHODS[m].serves(e)]
+    order = [split_label(m)[0] for m in chosen]
+    rows = sorted(dict.fromkeys(rows), key=lambda r: (engine_list.index(split_label(r)[1])
+                                                      if split_label(r)[1] in engine_list else len(engine_list),
+                                                      order.index(split_label(r)[0])))
     cols = list(CONDITIONS if conditions is None else conditions)
-    for m in rows:
-        if m not in method_names():
-            raise ChoiceError("method", str(m), method_names())
     for c in cols:
         if c not in CONDITIONS:
             raise ChoiceError("stability condition", str(c), list(CONDITIONS))
@@ -782,7 +831,16 @@ def stability_map(methods: Sequence[str] | None = None, conditions: Sequence[str
         exact = None
         if case.scene is not None and case.reference_name == "decimal":
             exact = METHODS["exact"](case.scene, options)
-        cells += [evaluate_cell(m, case, options, exact) for m in rows]
+        cases = {"retail": case}
+        for r in rows:
+            engine = split_label(r)[1]
+            if engine not in cases:
+                ref = None if case.scene is None else engine_reference(case.scene, options, engine)
+                cases[engine] = Case(case.condition, case.scene, ref, "engine", case.vertices, case.refused)
+        for r in rows:
+            engine = split_label(r)[1]
+            cell = evaluate_cell(r, cases[engine], options, exact if engine == "retail" else None)
+            cells.append(cell)
     by_key = {(x.method, x.condition): x for x in cells}
     return StabilityMap(methods=tuple(rows), conditions=tuple(cols),
                         references={c: CONDITIONS[c].reference for c in cols}, quantize=options.quantize,
@@ -822,7 +880,8 @@ def stability_table(smap: StabilityMap) -> Table:
         "Worst per-vertex, per-channel |method − reference| in 8-bit steps (1 step = 1/255 of a channel), "
         "over vertices finite in both; bake " + ("quantised (trunc(255·E))" if smap.quantize else "unquantised")
         + ". Reference: " + (f"50-digit decimal §2-§4 for {', '.join(decimal)}; " if decimal else "")
-        + "the exact method (float64) elsewhere. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
+        + "the exact method (float64) elsewhere; a method@engine column against that engine itself, cell by"
+        " cell. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
         "(×vertices whose finiteness disagrees with the reference) or refused (an input aclight refuses)."
     )
     table = Table(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
@@ -853,8 +912,11 @@ __all__ = [
     "cell_text",
     "decimal_reference",
     "evaluate_cell",
+    "engine_reference",
     "hardware_point_decimal",
     "method_names",
+    "row_label",
+    "split_label",
     "stability_map",
     "stability_table",
 ]

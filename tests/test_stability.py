@@ -18,7 +18,7 @@ import pytest
 from rich.table import Table
 
 from aclight import stability as st
-from aclight.engines import Environment, LightArrays, Options, retail
+from aclight.engines import ENGINES, Environment, LightArrays, Options, retail
 from aclight.errors import ChoiceError
 from aclight.methods import METHODS
 from aclight.scenegen import ladder
@@ -189,9 +189,23 @@ def test_cell(smap, method, condition):
     assert cell.both_nonfinite == extra.get("both", 0)
 
 
+@pytest.mark.parametrize("engine", ["acdream", "acdream-fixd", "d3d-naive"])
+def test_the_exact_methods_are_every_engine_itself(smap, engine):
+    # every condition, against the engine run cell by cell: exact and culled give its bits
+    for method in ("exact", "culled"):
+        for condition in smap.conditions:
+            cell = smap.cell(st.row_label(method, engine), condition)
+            if condition == "NaN light":
+                assert cell.status == "refused"
+                continue
+            assert cell.status == "ok" and cell.steps in (0.0, None), (method, engine, condition, cell)
+    assert st.row_label("float32", engine) not in smap.methods  # retail only
+
+
 def test_map_shape_and_references(smap):
-    assert smap.methods == tuple(st.method_names())
-    assert smap.methods[-1] == "auto"
+    assert smap.methods == tuple(st.method_names(list(ENGINES)))
+    assert smap.methods[:7] == tuple(st.method_names())  # retail's rows first, as before
+    assert smap.methods[6] == "auto" and smap.methods[-1] == "auto@d3d-naive"
     assert smap.conditions == tuple(st.CONDITIONS)
     assert len(smap.cells) == len(smap.methods) * len(smap.conditions)
     assert [c for c in smap.conditions if smap.references[c] == "decimal"] == POINT_EDGES
@@ -210,8 +224,11 @@ def test_subset_and_determinism():
     a = st.stability_map(["float32", "auto"], ["d→0", NAN_LIGHT])
     b = st.stability_map(["float32", "auto"], ["d→0", NAN_LIGHT])
     assert a == b
-    assert a.methods == ("float32", "auto") and a.conditions == ("d→0", NAN_LIGHT)
-    assert len(a.cells) == 4
+    assert a.methods == ("float32", "auto", "auto@acdream", "auto@acdream-fixd", "auto@d3d-naive")
+    assert a.conditions == ("d→0", NAN_LIGHT)
+    only = st.stability_map(["float32", "auto"], ["d→0"], engines=["retail"])
+    assert only.methods == ("float32", "auto")
+    assert len(a.cells) == 10  # 5 rows × 2 conditions
 
 
 def test_unknown_names_are_refused():
@@ -412,7 +429,10 @@ def test_cli_prints_the_map_and_refuses_unknown_names():
     result = runner.invoke(app, ["stability", "-m", "float32", "-m", "exact", "-c", "d→0", "--json"])
     assert result.exit_code == 0, result.output
     doc = json.loads(result.stdout)
-    assert doc["methods"] == ["float32", "exact"] and doc["conditions"] == ["d→0"]
+    assert doc["methods"] == ["float32", "exact", "exact@acdream", "exact@acdream-fixd", "exact@d3d-naive"]
+    assert doc["conditions"] == ["d→0"]
+    retail = runner.invoke(app, ["stability", "-m", "float32", "-m", "exact", "-c", "d→0", "-e", "retail", "--json"])
+    assert json.loads(retail.stdout)["methods"] == ["float32", "exact"]
     cells = {(c["method"], c["condition"]): c for c in doc["cells"]}
     assert cells[("float32", "d→0")]["steps"] > 100 > cells[("exact", "d→0")]["steps"]
     table = runner.invoke(app, ["stability", "-c", "NaN light"])
