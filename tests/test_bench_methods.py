@@ -233,7 +233,8 @@ def test_memory_target_only_with_the_dungeon():
 def small_rows():
     needs_hall()
     scenes = {"hall": sg.hall(), "spread": bench.spread_scene(vertices=5000)}
-    return scenes, bench.method_benchmark(scenes, ["exact", "culled", "float32-checked", "auto"], runs=1)
+    return scenes, bench.method_benchmark(scenes, ["exact", "culled", "float32-checked", "auto"], runs=1,
+                                          engines=["retail"], reference=False)
 
 
 def test_method_benchmark_rows_are_consistent(small_rows):
@@ -264,9 +265,10 @@ def test_method_benchmark_rows_are_consistent(small_rows):
 
 def test_method_benchmark_runs_exact_first_whatever_the_order():
     needs_hall()
-    rows = bench.method_benchmark({"hall": sg.hall()}, ["culled", "exact", "culled"], runs=1)
+    rows = bench.method_benchmark({"hall": sg.hall()}, ["culled", "exact", "culled"], runs=1, engines=["retail"],
+                                  reference=False)
     assert [r.method for r in rows] == ["exact", "culled"]
-    rows = bench.method_benchmark({"hall": sg.hall()}, ["select8"], runs=1)
+    rows = bench.method_benchmark({"hall": sg.hall()}, ["select8"], runs=1, engines=["retail"], reference=False)
     assert [r.method for r in rows] == ["exact", "select8"]
     assert rows[0].speedup == 1.0
 
@@ -277,7 +279,7 @@ def test_method_benchmark_samples_dense_methods_on_a_big_scene(monkeypatch):
     assert s.n_vertices * choice.facts.lights > 1e5
     monkeypatch.setattr(bench, "EXACT_FULL_PAIRS", 5e4)
     rows = {r.method: r for r in bench.method_benchmark({"town": s}, ["exact", "culled", "float32", "auto"],
-                                                        runs=1)}
+                                                        runs=1, engines=["retail"], reference=False)}
     for m in ("exact", "float32"):  # SLOW_METHODS: run on a sample of cells
         found = re.fullmatch(r"(\d+) of 6 cells, time scaled ×([\d.]+)", rows[m].note)
         assert found, rows[m].note
@@ -290,6 +292,32 @@ def test_method_benchmark_samples_dense_methods_on_a_big_scene(monkeypatch):
     assert rows["culled"].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
     assert rows["exact"].speedup == 1.0
     assert rows["auto"].vertex_error.max <= 0.5
+
+
+def test_method_benchmark_covers_every_engine_and_the_compiled_reference():
+    s = sg.town(1, rooms=3, vertices=2000, lights=20, dynamic=2)
+    notes: list[str] = []
+    rows = bench.method_benchmark({"town": s}, ["exact", "culled", "float32", "auto"], runs=1, notes=notes)
+    engines = list(dict.fromkeys(r.engine for r in rows))
+    assert engines == ["retail", "acdream", "acdream-fixd", "d3d-naive"]
+    for engine in engines:
+        mine = {r.method: r for r in rows if r.engine == engine}
+        # float32 serves retail only; every engine has exact, culled and auto, culled exact
+        assert ("float32" in mine) is (engine == "retail")
+        assert {"exact", "culled", "auto"} <= set(mine)
+        assert mine["culled"].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
+        if engine != "retail":
+            assert mine["exact"].note == engine
+    native = [r for r in rows if r.method == bench.REFERENCE]
+    if native:  # a C compiler is there: the reference is bytes-equal to exact (-ffp-contract=off)
+        assert len(native) == 1 and native[0].engine == "retail"
+        assert native[0].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
+        checks = [c for c in bench.target_checks(rows, 1e9, 0.5) if "C reference" in c[0]]
+        assert len(checks) == 1 and checks[0][0].startswith("culled on town")
+        culled = next(r for r in rows if r.method == "culled" and r.engine == "retail")
+        assert checks[0][3] is (culled.median_s <= native[0].median_s)
+    else:
+        assert any("C compiler" in n for n in notes)
 
 
 def test_spread_scene_lights_reach_about_half_the_room():
@@ -356,9 +384,12 @@ def test_cli_bench_json():
     assert result.exit_code == EXIT_OK, result.output
     doc = json.loads(result.stdout)
     assert doc["numpy_ceiling_pairs_per_s"] > 0
-    assert [r["method"] for r in doc["rows"]] == [*METHODS, "auto"]
+    retail = [r for r in doc["rows"] if r["engine"] == "retail" and r["method"] != bench.REFERENCE]
+    assert [r["method"] for r in retail] == [*METHODS, "auto"]
+    assert {r["engine"] for r in doc["rows"]} == {"retail", "acdream", "acdream-fixd", "d3d-naive"}
     assert {r["scene"] for r in doc["rows"]} == {"hall"}
-    by = {r["method"]: r for r in doc["rows"]}
+    assert isinstance(doc["notes"], list) and doc["notes"]
+    by = {r["method"]: r for r in retail}
     assert by["exact"]["speedup"] == 1.0 and by["culled"]["vertex_error"]["max"] == 0.0
     assert by["auto"]["note"] == "chose exact"  # the hall is a small scene
     assert all(r["pairs"] == r["vertices"] * r["lights"] for r in doc["rows"])
@@ -379,9 +410,11 @@ def test_cli_bench_refuses_unknown_scenes_and_methods():
 
 def test_cli_bench_methods_in_any_order():
     needs_hall()
-    result = run("bench", "--scene", "hall", "--runs", "1", "--method", "culled", "--method", "exact", "--json")
+    result = run("bench", "--scene", "hall", "--runs", "1", "--method", "culled", "--method", "exact",
+                 "--engine", "acdream", "--json")
     assert result.exit_code == EXIT_OK, result.output
-    assert [r["method"] for r in json.loads(result.stdout)["rows"]] == ["exact", "culled"]
+    rows = json.loads(result.stdout)["rows"]
+    assert [(r["method"], r["engine"]) for r in rows] == [("exact", "acdream"), ("culled", "acdream")]
 
 
 def test_cli_bench_writes_the_chart(tmp_path):
