@@ -392,6 +392,16 @@ def _compile():
     return kernel
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = np.ascontiguousarray(a, np.float64).view()
+    view.flags.writeable = False
+    return view
+
+
+def _own(a, dtype) -> np.ndarray:
+    return np.array(a, dtype=dtype, order="C", copy=True)
+
+
 def scene_results(model: mo.Model, p: mo.Params, positions: np.ndarray, normals: np.ndarray, cell_start: np.ndarray,
                   rotations: np.ndarray, origins: np.ndarray, cell_entries: np.ndarray, entry_lo: np.ndarray,
                   entry_hi: np.ndarray, *, block: int = 32, saturating: bool = False,
@@ -427,12 +437,15 @@ def scene_results(model: mo.Model, p: mo.Params, positions: np.ndarray, normals:
     stats = np.zeros(2, np.int64) if stats is None else stats
     first = "compile_s" not in _STATE
     started = time.perf_counter()
-    c = np.ascontiguousarray
-    kernel(c(positions, np.float64), c(normals, np.float64), c(cell_start, np.int64), c(rotations, np.float64),
-           c(origins, np.float64), c(cell_entries, np.int64), c(entry_lo, np.int64), c(entry_hi, np.int64),
-           c(model.form), c(model.cell_frame), c(model.wrap), c(model.min_distance), c(model.cone), c(model.in_sum),
-           c(model.scale), c(model.weights), p.packed(), c(r2), int(max(1, block)), bool(saturating),
-           c(model.ambient, np.float64), sun, composition, total, color, stats)
+    # one signature for every call (numba compiles again for each new combination of array
+    # types, read-only ones included): the big vertex arrays read-only, the rest fresh copies
+    kernel(_read_only(positions), _read_only(normals), _own(cell_start, np.int64), _own(rotations, np.float64),
+           _own(origins, np.float64), _own(cell_entries, np.int64), _own(entry_lo, np.int64),
+           _own(entry_hi, np.int64), _own(model.form, np.int64), _own(model.cell_frame, np.bool_),
+           _own(model.wrap, np.bool_), _own(model.min_distance, np.float64), _own(model.cone, np.bool_),
+           _own(model.in_sum, np.bool_), _own(model.scale, np.float64), _own(model.weights, np.float64),
+           _own(p.packed(), np.float64), _own(r2, np.float64), int(max(1, block)), bool(saturating),
+           _own(model.ambient, np.float64), sun, composition, total, color, stats)
     if first:
         _STATE["compile_s"] = _STATE.get("numba_import_s", 0.0) + time.perf_counter() - started
     return total, color

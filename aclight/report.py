@@ -712,7 +712,8 @@ def method_table(rows, ceiling: float | None = None) -> Table:
     table.caption = (
         "errors: against exact, in 8-bit steps of the largest channel, max/mean/p95 per vertex (v)"
         " and per wall (w) (green 0, yellow ≤ ½, red more). pairs/s: V·L / time, dense-equivalent."
-        f" Bold: the method auto chose. Walls: coplanar triangles of one cell. {len(rows)} rows."
+        " Bold: the method auto chose. Walls: coplanar, connected triangles of one cell, as eval and diff"
+        f" take them. {len(rows)} rows."
     )
     table.caption_justify = "left"
     return table
