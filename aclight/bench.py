@@ -384,6 +384,9 @@ class MethodRow:
     """The method's error bound on this scene (``aclight.auto.bounds``); None for auto."""
     engine: str = "retail"
     """The engine the method evaluated (its errors are against that engine's exact)."""
+    head_to_head: tuple[float, float] | None = None
+    """The compiled reference's row: (culled's median, the reference's median), seconds, from
+    runs that alternate the two (so that a change of load on the machine hits both alike)."""
 
     @property
     def pairs(self) -> int:
@@ -487,6 +490,9 @@ def _sample_cells(scene, pairs: float) -> list[int]:
     want = max(1, int(np.ceil(scene.n_cells * pairs / max(1, per_cell.sum()))))
     return sorted({int(c) for c in np.linspace(0, scene.n_cells - 1, min(want, scene.n_cells)).round()})
 
+
+HEAD_TO_HEAD_RUNS = 15
+"""Alternating runs of culled and the compiled reference behind the target's ratio."""
 
 REFERENCE = "compiled C (refbake.c)"
 """The row name of the compiled reference (``aclight.refbake``)."""
@@ -604,6 +610,11 @@ def method_benchmark(
                 result = np.array(result)
                 median = statistics.median(times)
                 assert exact_median is not None
+                culled_fn = lambda: METHODS["culled"](scene, options, "retail")  # noqa: E731
+                native_fn = lambda: refbake.run(build.library, refbake.prepare(scene, options))  # noqa: E731
+                pairs_of_runs = [(_timed(culled_fn, 1)[0][0], _timed(native_fn, 1)[0][0])
+                                 for _ in range(max(HEAD_TO_HEAD_RUNS, runs))]
+                head = (statistics.median(a for a, _ in pairs_of_runs), statistics.median(b for _, b in pairs_of_runs))
                 rows.append(MethodRow(
                     scene=scene_name, method=REFERENCE, vertices=scene.n_vertices, lights=n_lights,
                     runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
@@ -611,7 +622,7 @@ def method_benchmark(
                     vertex_error=ErrorStats.of(result, full_ref),
                     wall_error=ErrorStats.of(wall_means(scene, result, walls), ref_walls),
                     note=f"{build.compiler} {' '.join(refbake.CFLAGS[:2])}; {pairs / max(1, scene.n_vertices):.1f}"
-                         " pairs a vertex", engine="retail",
+                         " pairs a vertex", engine="retail", head_to_head=head,
                 ))
     return rows
 
@@ -678,10 +689,13 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
                            "≥ 1", ratio >= 1))
             native = next((o for o in rows if o.scene == r.scene and o.method == REFERENCE), None)
             if native is not None:
-                ratio = r.median_s / native.median_s
+                mine, theirs = native.head_to_head or (r.median_s, native.median_s)
+                ratio = mine / theirs
                 exact_bits = r.vertex_error.max == 0 and not r.vertex_error.nonfinite
-                checks.append((f"culled on {r.scene} ÷ the compiled C reference (medians), bytes equal to exact",
-                               f"{ratio:.2f}× ({r.median_s * 1e3:.1f} ms against {native.median_s * 1e3:.1f} ms);"
+                how = f"medians of {max(HEAD_TO_HEAD_RUNS, native.runs)} alternating runs" if native.head_to_head \
+                    else "medians"
+                checks.append((f"culled on {r.scene} ÷ the compiled C reference ({how}), bytes equal to exact",
+                               f"{ratio:.2f}× ({mine * 1e3:.1f} ms against {theirs * 1e3:.1f} ms);"
                                f" error {r.vertex_error.max:g} steps",
                                "≤ 1×, 0 steps", ratio <= 1 and exact_bits))
         if r.method == "float32" and r.scene == "spread":

@@ -314,8 +314,9 @@ def test_method_benchmark_covers_every_engine_and_the_compiled_reference():
         assert native[0].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
         checks = [c for c in bench.target_checks(rows, 1e9, 0.5) if "C reference" in c[0]]
         assert len(checks) == 1 and checks[0][0].startswith("culled on town")
-        culled = next(r for r in rows if r.method == "culled" and r.engine == "retail")
-        assert checks[0][3] is (culled.median_s <= native[0].median_s)
+        mine, theirs = native[0].head_to_head
+        assert mine > 0 and theirs > 0
+        assert checks[0][3] is (mine <= theirs)
     else:
         assert any("C compiler" in n for n in notes)
 
