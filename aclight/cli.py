@@ -272,7 +272,7 @@ def _method_choice(name: str) -> str:
 MethodOpt = Annotated[
     str,
     typer.Option("--method", "-m", callback=_method_choice,
-                 help="How retail's vertex colours are computed (auto: the cheapest within half a step)."),
+                 help="How every engine's vertex colours are computed (auto: the cheapest within half a step)."),
 ]
 
 
@@ -719,6 +719,11 @@ def stability(
     quantize: Annotated[
         bool, typer.Option("--quantize/--no-quantize", help="Store the bake as bytes (default off: errors show their size).")
     ] = False,
+    engine: Annotated[
+        Optional[list[str]],
+        typer.Option("--engine", "-e", callback=lambda v: [_Choices.engine(x) for x in v or []],
+                     help="Engines whose methods are mapped (repeat; default: every engine)."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="The map as JSON.")] = False,
 ) -> None:
     """Where each method breaks: method × condition → worst error in 8-bit steps."""
@@ -727,7 +732,7 @@ def stability(
     from .stability import stability_map
 
     try:
-        smap = stability_map(method, condition, Options(quantize=quantize))
+        smap = stability_map(method, condition, Options(quantize=quantize), engines=list(engine or []) or None)
     except ChoiceError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
     if as_json:
@@ -909,6 +914,11 @@ def bench_methods(
         typer.Option("--method", "-m", callback=lambda v: [_method_choice(x) for x in v or []],
                      help="Methods to run (repeat; default: all and auto)."),
     ] = None,
+    engine: Annotated[
+        Optional[list[str]],
+        typer.Option("--engine", "-e", callback=lambda v: [_Choices.engine(x) for x in v or []],
+                     help="Engines to evaluate (repeat; default: every engine; each with the methods that serve it)."),
+    ] = None,
     runs: Annotated[int, typer.Option(help="Runs a method to take the median of.")] = 5,
     chart: Annotated[Optional[Path], typer.Option("--chart", help="Write the charts here (.png or .svg).")] = None,
     tolerance: Annotated[float, typer.Option(help="auto's tolerance, 8-bit steps.")] = 0.5,
@@ -936,9 +946,10 @@ def bench_methods(
     with Progress(console=err, transient=True, disable=as_json or not err.is_terminal) as bar:
         task = bar.add_task("bench", total=None)
         ceiling = bench.numpy_ceiling()
+        notes: list[str] = []
         rows = bench.method_benchmark(
             scenes, chosen, runs=runs, tolerance_steps=tolerance,
-            progress=lambda what: bar.update(task, description=what),
+            progress=lambda what: bar.update(task, description=what), engines=list(engine or []) or None, notes=notes,
         )
         bar.update(task, description="fragment clamp")
         fragments = bench.fragment_benchmark(scenes, runs=runs)
@@ -958,6 +969,7 @@ def bench_methods(
             "rows": [r.as_dict() for r in rows],
             "fragment_rows": [r.as_dict() for r in fragments],
             "targets": [dict(zip(("target", "measured", "needed", "met"), c)) for c in checks],
+            "notes": notes,
         }
         _json_dump(_dumps(doc))
         return
@@ -966,6 +978,8 @@ def bench_methods(
         out.print(report.fragment_table(fragments))
     if checks:
         out.print(report.targets_view(checks))
+    for note in notes:
+        out.print(note, markup=False, soft_wrap=True)
     if chart is not None:
         out.print(f"charts written to {chart}", markup=False, soft_wrap=True)
 

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from aclight import bench
 from aclight import scenegen as sg
 from aclight.auto import choose
-from aclight.bench import ErrorStats, MethodRow, fastest_within, pareto_front, plane_walls, target_checks, wall_means
+from aclight.bench import ErrorStats, MethodRow, fastest_within, pareto_front, scene_walls, target_checks, wall_means
 from aclight.report.charts import write_charts
 from aclight.cli import EXIT_OK, EXIT_USAGE, app
 from aclight.engines import LightArrays
@@ -85,9 +85,9 @@ def one_box(size=(3.0, 2.0, 1.5), spacing=0.5, quaternion=(1.0, 0.0, 0.0, 0.0), 
 
 
 @pytest.mark.parametrize("quaternion", [(1.0, 0.0, 0.0, 0.0), sg.z_quaternion(0.7)])
-def test_plane_walls_of_a_box_are_its_six_faces(quaternion):
+def test_scene_walls_of_a_box_are_its_six_faces(quaternion):
     s = one_box(quaternion=quaternion)
-    wall, area = plane_walls(s)
+    wall, area = scene_walls(s)
     assert wall.shape == (s.n_triangles,) and area.shape == (s.n_triangles,)
     assert len(np.unique(wall)) == 6
     per_wall = np.bincount(wall, weights=area)
@@ -95,12 +95,12 @@ def test_plane_walls_of_a_box_are_its_six_faces(quaternion):
     np.testing.assert_allclose(np.sort(per_wall), [3.0, 3.0, 4.5, 4.5, 6.0, 6.0], rtol=1e-9)
 
 
-def test_plane_walls_keep_cells_apart():
+def test_scene_walls_keep_cells_apart():
     mesh = sg.box_cell((2.0, 2.0, 2.0), 1.0)
     # the same box twice at the same place: the same planes, but two cells
     s = sg.assemble("two", "", [mesh, mesh], [(1.0, 0.0, 0.0, 0.0)] * 2, [(0.0, 0.0, 0.0)] * 2,
                     LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
-    wall, _ = plane_walls(s)
+    wall, _ = scene_walls(s)
     assert len(np.unique(wall)) == 12
     assert not set(wall[s.cell_of_triangle == 0]) & set(wall[s.cell_of_triangle == 1])
 
@@ -108,26 +108,40 @@ def test_plane_walls_keep_cells_apart():
 def test_wall_means_of_a_constant_colour_are_that_colour():
     s = one_box(quaternion=sg.z_quaternion(1.1))
     colour = np.array([0.3, 0.55, 0.8])
-    means = wall_means(s, np.tile(colour, (s.n_vertices, 1)), plane_walls(s))
+    means = wall_means(s, np.tile(colour, (s.n_vertices, 1)), scene_walls(s))
     assert means.shape == (6, 3)
     np.testing.assert_allclose(means, np.tile(colour, (6, 1)), rtol=0, atol=1e-12)
 
 
-def test_wall_means_weight_triangles_by_area():
-    # two coplanar triangles on z = 0 (one wall: same plane, not touching): area 1 and 0.5
+def _two_triangles(second):
     pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0],
                     [3.0, 0.0, 0.0], [4.0, 0.0, 0.0], [3.0, 1.0, 0.0]])
     nrm = np.tile([0.0, 0.0, 1.0], (6, 1))
-    tri = np.array([[0, 1, 2], [3, 4, 5]])
-    s = sg.assemble("two triangles", "", [(pos, nrm, tri)], [(1.0, 0.0, 0.0, 0.0)], [(0.0, 0.0, 0.0)],
-                    LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
-    walls = plane_walls(s)
+    tri = np.array([[0, 1, 2], second])
+    return sg.assemble("two triangles", "", [(pos, nrm, tri)], [(1.0, 0.0, 0.0, 0.0)], [(0.0, 0.0, 0.0)],
+                       LightArrays.of([[0.0, 0.0, 0.0]], sg.WHITE, 1.0, 1.0))
+
+
+def test_wall_means_weight_triangles_by_area():
+    # two coplanar triangles on z = 0 sharing the edge (2,0)-(0,1): one wall, areas 1 and 0.5
+    s = _two_triangles([1, 3, 2])
+    walls = scene_walls(s)
     np.testing.assert_array_equal(walls[0], [0, 0])
     np.testing.assert_allclose(walls[1], [1.0, 0.5])
-    colors = np.array([[0.0, 1.0, 0.0], [0.3, 1.0, 0.0], [0.6, 1.0, 0.0],  # triangle mean (0.3, 1, 0)
-                       [0.9, 0.0, 0.3], [0.9, 0.0, 0.3], [0.9, 0.0, 0.3]])  # (0.9, 0, 0.3)
+    colors = np.array([[0.0, 1.0, 0.0], [0.3, 1.0, 0.0], [0.6, 1.0, 0.0],  # triangle 0 mean (0.3, 1, 0)
+                       [0.9, 0.0, 0.3], [0.5, 0.5, 0.5], [0.5, 0.5, 0.5]])
+    # triangle 1 (vertices 1, 3, 2): mean (0.6, 2/3, 0.1)
     means = wall_means(s, colors, walls)
-    np.testing.assert_allclose(means, [[(1.0 * 0.3 + 0.5 * 0.9) / 1.5, 1.0 / 1.5, 0.5 * 0.3 / 1.5]], atol=1e-12)
+    np.testing.assert_allclose(means, [[(1.0 * 0.3 + 0.5 * 0.6) / 1.5, (1.0 + 0.5 * 2 / 3) / 1.5, 0.05 / 1.5]],
+                               atol=1e-12)
+
+
+def test_coplanar_triangles_that_do_not_touch_are_two_walls():
+    # the one wall rule (§8: coplanar and connected), as eval and diff read walls
+    s = _two_triangles([3, 4, 5])
+    wall, area = scene_walls(s)
+    np.testing.assert_array_equal(wall, [0, 1])
+    np.testing.assert_allclose(area, [1.0, 0.5])
 
 
 # ----------------------------------------------------------------------------- front, targets
@@ -219,7 +233,8 @@ def test_memory_target_only_with_the_dungeon():
 def small_rows():
     needs_hall()
     scenes = {"hall": sg.hall(), "spread": bench.spread_scene(vertices=5000)}
-    return scenes, bench.method_benchmark(scenes, ["exact", "culled", "float32-checked", "auto"], runs=1)
+    return scenes, bench.method_benchmark(scenes, ["exact", "culled", "float32-checked", "auto"], runs=1,
+                                          engines=["retail"], reference=False)
 
 
 def test_method_benchmark_rows_are_consistent(small_rows):
@@ -250,9 +265,10 @@ def test_method_benchmark_rows_are_consistent(small_rows):
 
 def test_method_benchmark_runs_exact_first_whatever_the_order():
     needs_hall()
-    rows = bench.method_benchmark({"hall": sg.hall()}, ["culled", "exact", "culled"], runs=1)
+    rows = bench.method_benchmark({"hall": sg.hall()}, ["culled", "exact", "culled"], runs=1, engines=["retail"],
+                                  reference=False)
     assert [r.method for r in rows] == ["exact", "culled"]
-    rows = bench.method_benchmark({"hall": sg.hall()}, ["select8"], runs=1)
+    rows = bench.method_benchmark({"hall": sg.hall()}, ["select8"], runs=1, engines=["retail"], reference=False)
     assert [r.method for r in rows] == ["exact", "select8"]
     assert rows[0].speedup == 1.0
 
@@ -263,7 +279,7 @@ def test_method_benchmark_samples_dense_methods_on_a_big_scene(monkeypatch):
     assert s.n_vertices * choice.facts.lights > 1e5
     monkeypatch.setattr(bench, "EXACT_FULL_PAIRS", 5e4)
     rows = {r.method: r for r in bench.method_benchmark({"town": s}, ["exact", "culled", "float32", "auto"],
-                                                        runs=1)}
+                                                        runs=1, engines=["retail"], reference=False)}
     for m in ("exact", "float32"):  # SLOW_METHODS: run on a sample of cells
         found = re.fullmatch(r"(\d+) of 6 cells, time scaled ×([\d.]+)", rows[m].note)
         assert found, rows[m].note
@@ -276,6 +292,33 @@ def test_method_benchmark_samples_dense_methods_on_a_big_scene(monkeypatch):
     assert rows["culled"].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
     assert rows["exact"].speedup == 1.0
     assert rows["auto"].vertex_error.max <= 0.5
+
+
+def test_method_benchmark_covers_every_engine_and_the_compiled_reference():
+    s = sg.town(1, rooms=3, vertices=2000, lights=20, dynamic=2)
+    notes: list[str] = []
+    rows = bench.method_benchmark({"town": s}, ["exact", "culled", "float32", "auto"], runs=1, notes=notes)
+    engines = list(dict.fromkeys(r.engine for r in rows))
+    assert engines == ["retail", "acdream", "acdream-fixd", "d3d-naive"]
+    for engine in engines:
+        mine = {r.method: r for r in rows if r.engine == engine}
+        # float32 serves retail only; every engine has exact, culled and auto, culled exact
+        assert ("float32" in mine) is (engine == "retail")
+        assert {"exact", "culled", "auto"} <= set(mine)
+        assert mine["culled"].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
+        if engine != "retail":
+            assert mine["exact"].note == engine
+    native = [r for r in rows if r.method == bench.REFERENCE]
+    if native:  # a C compiler is there: the reference is bytes-equal to exact (-ffp-contract=off)
+        assert len(native) == 1 and native[0].engine == "retail"
+        assert native[0].vertex_error == ErrorStats(0.0, 0.0, 0.0, 0)
+        checks = [c for c in bench.target_checks(rows, 1e9, 0.5) if "C reference" in c[0]]
+        assert len(checks) == 1 and checks[0][0].startswith("culled on town")
+        mine, theirs = native[0].head_to_head
+        assert mine > 0 and theirs > 0
+        assert checks[0][3] is (mine <= theirs)
+    else:
+        assert any("C compiler" in n for n in notes)
 
 
 def test_spread_scene_lights_reach_about_half_the_room():
@@ -342,9 +385,12 @@ def test_cli_bench_json():
     assert result.exit_code == EXIT_OK, result.output
     doc = json.loads(result.stdout)
     assert doc["numpy_ceiling_pairs_per_s"] > 0
-    assert [r["method"] for r in doc["rows"]] == [*METHODS, "auto"]
+    retail = [r for r in doc["rows"] if r["engine"] == "retail" and r["method"] != bench.REFERENCE]
+    assert [r["method"] for r in retail] == [*METHODS, "auto"]
+    assert {r["engine"] for r in doc["rows"]} == {"retail", "acdream", "acdream-fixd", "d3d-naive"}
     assert {r["scene"] for r in doc["rows"]} == {"hall"}
-    by = {r["method"]: r for r in doc["rows"]}
+    assert isinstance(doc["notes"], list) and doc["notes"]
+    by = {r["method"]: r for r in retail}
     assert by["exact"]["speedup"] == 1.0 and by["culled"]["vertex_error"]["max"] == 0.0
     assert by["auto"]["note"] == "chose exact"  # the hall is a small scene
     assert all(r["pairs"] == r["vertices"] * r["lights"] for r in doc["rows"])
@@ -365,9 +411,11 @@ def test_cli_bench_refuses_unknown_scenes_and_methods():
 
 def test_cli_bench_methods_in_any_order():
     needs_hall()
-    result = run("bench", "--scene", "hall", "--runs", "1", "--method", "culled", "--method", "exact", "--json")
+    result = run("bench", "--scene", "hall", "--runs", "1", "--method", "culled", "--method", "exact",
+                 "--engine", "acdream", "--json")
     assert result.exit_code == EXIT_OK, result.output
-    assert [r["method"] for r in json.loads(result.stdout)["rows"]] == ["exact", "culled"]
+    rows = json.loads(result.stdout)["rows"]
+    assert [(r["method"], r["engine"]) for r in rows] == [("exact", "acdream"), ("culled", "acdream")]
 
 
 def test_cli_bench_writes_the_chart(tmp_path):
@@ -394,11 +442,20 @@ def test_cli_eval_explains_the_method():
 
 def test_cli_diff_takes_a_method():
     needs_hall()
-    result = run("diff", HALL, "--method", "select8", "--json")
+    result = run("diff", HALL, "--method", "culled", "--json")
     assert result.exit_code in (0, 1), result.output
     doc = json.loads(result.stdout)
-    assert doc["method"]["chosen"] == "select8"
-    assert doc["method"]["reasons"] == ["select8: asked for with --method"]
+    assert doc["method"]["chosen"] == "culled"
+    assert doc["method"]["reasons"] == ["culled: asked for with --method"]
+    # culled gives every engine's own bits: the same walls as exact
+    exact = json.loads(run("diff", HALL, "--method", "exact", "--json").stdout)
+    assert doc["walls"] == exact["walls"]
+    # a retail-only method against acdream (diff's default b): one line, exit 2
+    refused = run("diff", HALL, "--method", "select8")
+    assert refused.exit_code == 2
+    assert "cannot evaluate engine acdream" in flat(refused.stderr) and "Traceback" not in refused.output
+    retail_only = run("diff", HALL, "--method", "select8", "--b", "d3d-naive", "--json")
+    assert retail_only.exit_code == 2
     auto = json.loads(run("diff", HALL, "--json").stdout)
     assert auto["method"]["chosen"] == "exact" and auto["method"]["tolerance_steps"] == 0.5
 

@@ -34,11 +34,7 @@ LIGHT_SPOT = 2
 LIGHT_TYPE_CODES = {"point": LIGHT_POINT, "directional": LIGHT_DIRECTIONAL, "spot": LIGHT_SPOT}
 """LIGHTINFO.type as the client numbers it (§2)."""
 
-BAKE_RANGE_PER_FALLOFF = 1.3
-"""§2: the bake's range R = 1.3·F (also acdream's static reach in selection, §5)."""
-
-HARDWARE_RANGE_PER_FALLOFF = 1.5
-"""§3: a configured D3D light's Range = 1.5·F (also acdream's dynamic reach, §5)."""
+from aclight.physics import BAKE_RANGE_PER_FALLOFF, HARDWARE_RANGE_PER_FALLOFF  # noqa: E402
 
 MAX_LIGHTS = 8
 """§3/§5: D3D9 fixed-function slots, and acdream's per-object light set."""
@@ -613,6 +609,9 @@ class EngineResult:
                      "own:sphere8", "imported", or a D-2 member); else None.
     family         : acdream with D-2 and no member pinned: every member of the family,
                      evaluated (``LightSetFamily``); the arrays above show its first member.
+    method         : None when the engine computed every field itself; else the method
+                     (``aclight.methods``) that computed color, total, lit and the family's
+                     lit, the decomposition fields staying the engine's own dense evaluation.
     """
 
     engine: str
@@ -636,6 +635,7 @@ class EngineResult:
     leak_source: str | None = None
     light_set_name: str | None = None
     family: LightSetFamily | None = None
+    method: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("color", "total", "lit", "contributions", "light_sum", "light_sum_used",
@@ -665,8 +665,10 @@ def unit_normals(normals: FloatArray) -> tuple[FloatArray, BoolArray]:
 
 
 def ambient_as_byte(ambient: FloatArray) -> FloatArray:
-    """§4: A rounded to a byte, trunc(255·A + 0.5)/255 (D3DCOLOR_COLORVALUE's rounding)."""
-    return np.trunc(255.0 * ambient + 0.5) / 255.0
+    """§4: A rounded to a byte (``aclight.physics.ambient_byte``)."""
+    from aclight.physics import ambient_byte
+
+    return ambient_byte(ambient)
 
 
 def vertex_diagnostics(

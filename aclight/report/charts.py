@@ -32,6 +32,7 @@ def write_charts(rows: Sequence[MethodRow], path: str | Path,
     fronts : each scene's Pareto front (``bench.pareto_front``), drawn through its rows;
              a scene without one has no front drawn.
     """
+    rows = [r for r in rows if r.engine == "retail"]  # the charts compare methods on retail
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
         raise InputError(f"{path}: a chart is written as {' or '.join(FORMATS)}; got {path.suffix or 'no suffix'!r}")

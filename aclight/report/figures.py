@@ -60,7 +60,8 @@ def method_table(rows, ceiling: float | None = None) -> Table:
     table.caption = (
         "errors: against exact, in 8-bit steps of the largest channel, max/mean/p95 per vertex (v)"
         " and per wall (w) (green 0, yellow ≤ ½, red more). pairs/s: V·L / time, dense-equivalent."
-        f" Bold: the method auto chose. Walls: coplanar triangles of one cell. {len(rows)} rows."
+        " Bold: the method auto chose. Walls: coplanar, connected triangles of one cell, as eval and diff"
+        f" take them. {len(rows)} rows."
     )
     table.caption_justify = "left"
     return table
@@ -185,7 +186,8 @@ def stability_table(smap: StabilityMap) -> Table:
         "Worst per-vertex, per-channel |method − reference| in 8-bit steps (1 step = 1/255 of a channel), "
         "over vertices finite in both; bake " + ("quantised (trunc(255·E))" if smap.quantize else "unquantised")
         + ". Reference: " + (f"50-digit decimal §2-§4 for {', '.join(decimal)}; " if decimal else "")
-        + "the exact method (float64) elsewhere. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
+        + "the exact method (float64) elsewhere; a method@engine column against that engine itself, cell by"
+        " cell. Green 0, yellow ≤ 1 step, red > 1, magenta: non-finite "
         "(×vertices whose finiteness disagrees with the reference) or refused (an input aclight refuses)."
     )
     table = PlainTable(title="aclight stability: where each method breaks", caption=caption, caption_justify="left",
