@@ -173,3 +173,18 @@ def test_a_value_split_in_the_last_row_of_a_dump_does_not_land_on_the_next_light
     bad = replace_line(DD, "00867478", f"{address}  {' '.join(words)}")
     capture, _ = assert_only(DD, bad, ("static", 0), "bad-row")
     assert any("running past 00867484" in d.message for d in capture.diagnostics)
+
+
+def test_a_bad_word_a_later_dump_overrides_is_still_said():
+    # an em dash in a dd word is no number; a dt dump of the same light later in the hit
+    # gives the word's value, which is used, and the bad word must not go unsaid
+    lines = DT.split("\n")
+    k = next(i for i, l in enumerate(lines) if "acclient!RenderLight 0x008673a8" in l)
+    lines[k:k] = ["0:000> dd 008673a8 L4", "008673a8  00000000 3f80\u2014000 00000000 00000000"]
+    _, before = lights(DT)
+    capture, after = lights("\n".join(lines))
+    said = [d for d in capture.diagnostics if d.code == "damaged-dump"]
+    assert len(said) == 1 and said[0].severity == "warning"
+    assert said[0].light is not None and (said[0].light.list, said[0].light.index) == ("static", 0)
+    assert "light.Diffuse.r" in said[0].message and "not a number" in said[0].message
+    assert after == before  # the later dump's values, every light as in the clean capture

@@ -92,7 +92,7 @@ class MemoryImage:
 
     __slots__ = (
         "state", "bits", "printed", "line", "garbage", "printed_text", "nonfinite",
-        "out_of_range", "touched", "has_printed", "_pending", "_runs", "_blocks",
+        "out_of_range", "touched", "has_printed", "_pending", "_runs", "_blocks", "bad_words",
     )
 
     def __init__(self) -> None:
@@ -113,6 +113,9 @@ class MemoryImage:
         # dt blocks read in bulk, written in one step when the image is next read or
         # written word by word: (first word, plan, values, first line).
         self._blocks: list[tuple[int, object, list, int]] = []
+        # words a dump printed as damage (not a number, out of range, a damaged row), kept
+        # so a later good dump of the same word cannot make the damage go unsaid
+        self.bad_words: list[tuple[int, int, str]] = []
 
     @property
     def written(self) -> bool:
@@ -214,6 +217,8 @@ class MemoryImage:
     def put_damaged(self, index: int, line: int) -> None:
         """A word whose row or record was damaged: its value cannot be placed."""
         self.put_unreadable(index, line, DAMAGED)
+        if 0 <= index < WORDS:
+            self.bad_words.append((index, line, ""))
 
     def put_garbage(self, index: int, text: str, line: int) -> None:
         if 0 <= index < WORDS:
@@ -222,6 +227,7 @@ class MemoryImage:
             self.line[index] = line
             self.garbage[index] = text
             self.touched = True
+            self.bad_words.append((index, line, text))
 
     def put_out_of_range(self, index: int, text: str, line: int, kind: str) -> None:
         """A number no `kind` can hold: reported, and the field read as missing."""
@@ -593,6 +599,8 @@ def decode_batch(
     for b, img in enumerate(images):
         if img.nonfinite:
             _report_nonfinite(img, decoded_slots[b], report)
+        if img.bad_words:
+            _report_overridden(img, decoded_slots[b], report)
         head = headers[b]
         out.append(
             WorldState(
@@ -638,6 +646,40 @@ def _report_nonfinite(img: MemoryImage, slots: dict[str, np.ndarray], report) ->
         kind = "NaN" if text and _looks_nan(text) else _spell(value)
         message = f"{label} is {kind} ({cut(text, 40)})"
         report(_diag(line or None, "error", "non-finite", message, ref))
+
+
+def _decoded_words(slots: dict[str, np.ndarray]) -> np.ndarray:
+    """The words of the frame's state: the header and each slot the counts (or the dumps)
+    say is a light; a slot past the client's count is stale memory."""
+    decoded = np.zeros(WORDS, bool)
+    decoded[:_STATIC0] = True  # the header
+    for list_name, count_word, first, _ in _LISTS:
+        decoded[count_word] = True
+        for slot in slots.get(list_name, np.zeros(0, np.int64)).tolist():
+            decoded[first + slot * _LIGHT_WORDS : first + (slot + 1) * _LIGHT_WORDS] = True
+    return decoded
+
+
+def _report_overridden(img: MemoryImage, slots: dict[str, np.ndarray], report) -> None:
+    """A word one dump printed as damage and a later dump gave a value: the value is used,
+    and the damage is said (a light's figures may come from the later dump alone)."""
+    decoded = _decoded_words(slots)
+    said: set[int] = set()
+    for index, line, text in img.bad_words:
+        if not decoded[index] or index in said or img.state[index] not in (EXACT, PRINTED, FLOAT_TEXT):
+            continue
+        said.add(index)
+        where = layouts.light_slot(layouts.WORLD_LIGHTS_ADDRESS + 4 * index)
+        if where is None:
+            ref, label = None, ".".join(_WORLD_SCALARS.get(4 * index, (("?",), ""))[0])
+        else:
+            list_name, slot, offset = where
+            ref = LightRef.model_construct(list=list_name, index=slot)
+            label = f"{list_name} light {slot} " + ".".join(_RL.get(offset, (("+0x%x" % offset,), ""))[0])
+        what = f"printed {excerpt(text)}, not a number" if text else "was in a damaged row or record"
+        message = (f"{label}: this line's dump {what}; a later dump of the same word (line"
+                   f" {int(img.line[index])}) gave the value used")
+        report(_diag(line or None, "warning", "damaged-dump", message, ref))
 
 
 def _looks_nan(text: str) -> bool:
