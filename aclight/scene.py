@@ -68,6 +68,14 @@ SUBDIVIDE_MAX = 64
 """Quads per box face edge at most: 64 gives 6·64²·2 = 49,152 triangles a box, far finer
 than per-vertex lighting can show; a typo like 1000 would build 12 million."""
 
+SCENE_VERTEX_BUDGET = 10_000
+"""Vertices a scene file may add in all, counted from the declared shapes before any is
+built: each costs a model and per-vertex work in every engine, about 0.3 ms and 20 kB
+end to end, so 10,000 keep ``eval --scene`` within a few seconds and a few hundred MB.
+Boxes are what multiply: one line ``subdivide = 64`` asks for 6·65² = 25,350 vertices,
+so 20 such boxes in 1.6 kB of TOML once took 45 s and 3.8 GB. A single box fits up to
+``subdivide = 39`` (9,600 vertices); explicit vertices count one each."""
+
 SCENE_NESTING_MAX = 32
 """Tables and arrays nested deeper are refused: a scene needs 5 levels (cells, a cell, its
 boxes, a box, its min), and each level costs Python recursion in tomllib and in messages."""
@@ -646,6 +654,15 @@ def parse_scene(text: str, source: str = "<scene>") -> list[Cell]:
         raise SceneError(source, layout.line_for(path),
                          f"{where}: {message}{more}" if where else f"{message}{more}") from None
 
+    over = _past_budget(scene)
+    if over is not None:
+        path, total = over
+        advice = ("a box has 6·(subdivide+1)² vertices: lower subdivide, or use fewer boxes"
+                  if "boxes" in path else "list fewer vertices")
+        raise SceneError(source, layout.line_for(path),
+                         f"{_path(path)}: the scene's cells would have {total:,} vertices by here,"
+                         f" past the budget of {SCENE_VERTEX_BUDGET:,} a scene file may add"
+                         f" (SCENE_VERTEX_BUDGET); {advice}")
     lines = layout.cell_lines(len(scene.cells))
     first: dict[int, int] = {}
     for index, cell in enumerate(scene.cells):
@@ -658,6 +675,32 @@ def parse_scene(text: str, source: str = "<scene>") -> list[Cell]:
             )
         first[cell.cell_id] = index
     return [cell.to_cell(line) for cell, line in zip(scene.cells, lines)]
+
+
+def box_vertex_count(subdivide: int) -> int:
+    """The vertices ``box_mesh`` builds for a box: (s + 1)² on each of its 6 faces."""
+    return 6 * (subdivide + 1) ** 2
+
+
+def _past_budget(scene: SceneFile) -> tuple[tuple[str | int, ...], int] | None:
+    """(the field whose shape first takes the running vertex total past
+    SCENE_VERTEX_BUDGET, that total), or None: counted from the declared shapes, before
+    any vertex is built."""
+    total = 0
+    for c, cell in enumerate(scene.cells):
+        if cell.boxes is None:
+            total += len(cell.vertices or ())
+            if total > SCENE_VERTEX_BUDGET:
+                return ("cells", c, "vertices"), total
+            continue
+        for b, box in enumerate(cell.boxes):
+            total += box_vertex_count(box.subdivide)
+            if total > SCENE_VERTEX_BUDGET:
+                # subdivide is what multiplies; a box at 1 is past only because of the
+                # many boxes before it, so the box itself is named
+                where = ("cells", c, "boxes", b)
+                return (where + ("subdivide",) if box.subdivide > 1 else where), total
+    return None
 
 
 _TOO_DEEP = (

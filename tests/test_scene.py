@@ -346,3 +346,61 @@ def test_eval_with_a_bad_scene_exits_3_with_the_one_line_message(tmp_path):
     result = CliRunner().invoke(app, ["eval", str(HALL), "--scene", str(path)])
     assert result.exit_code == EXIT_INPUT
     assert "bad.toml:9: cells[0].boxes[0].max: must be larger than min" in " ".join(result.stderr.split())
+
+
+# ----------------------------------------------------------------------------- vertex budget
+
+
+def boxes_scene(count: int, subdivide: int) -> str:
+    """``count`` cells of one box each, as short as TOML allows (20 at 64: about 1.6 kB)."""
+    cells = "".join(f"[[cells]]\ncell_id={0xA9B40130 + i}\n[[cells.boxes]]\nmin=[0,0,0]\nmax=[4,3,2]\n"
+                    f"subdivide={subdivide}\n" for i in range(count))
+    return "version = 1\n" + cells
+
+
+def test_budget_20_boxes_at_subdivide_64_are_refused_before_any_vertex_is_built(monkeypatch):
+    """The 1.6 kB file that took 45 s and 3.8 GB: one line naming the first box's subdivide,
+    and box_mesh is never reached (the count comes from the declared shapes)."""
+    import aclight.scene as scene_module
+
+    def never(box):
+        raise AssertionError("a box was built before the budget was checked")
+
+    monkeypatch.setattr(scene_module, "box_mesh", never)
+    text = boxes_scene(20, 64)
+    assert len(text) < 1700
+    message = error_of(text)
+    # one box at 64 has 6·65² vertices, already past the budget
+    assert 6 * 65**2 > scene_module.SCENE_VERTEX_BUDGET
+    assert message.startswith("scene.toml:7: cells[0].boxes[0].subdivide: the scene's cells would have"
+                              " 25,350 vertices by here, past the budget of 10,000")
+    assert "SCENE_VERTEX_BUDGET" in message
+
+
+def test_budget_names_the_box_that_passes_it_among_many_small_ones():
+    from aclight.scene import SCENE_VERTEX_BUDGET
+
+    per_box = 6 * 2**2  # subdivide 1: 2 × 2 vertices on each face
+    crossing = SCENE_VERTEX_BUDGET // per_box  # 0-based: the first box whose vertices do not fit
+    text = boxes_scene(crossing + 3, 1)
+    message = error_of(text)
+    line = 2 + 6 * crossing + 2  # version, then 6 lines a cell; its [[cells.boxes]] header
+    assert message.startswith(f"scene.toml:{line}: cells[{crossing}].boxes[0]: the scene's cells would"
+                              f" have {(crossing + 1) * per_box:,} vertices")
+
+
+def explicit_cell(count: int) -> str:
+    points = ", ".join(f"{{ position = [{i}, 0, 0], normal = [0, 1, 0] }}" for i in range(count))
+    return f"[[cells]]\ncell_id = 0xA9B40140\nvertices = [{points}]\ntriangles = [[0, 1, 2]]\n"
+
+
+def test_budget_holds_exactly_its_count_and_explicit_vertices_count_one_each():
+    from aclight.scene import SCENE_VERTEX_BUDGET
+
+    box = boxes_scene(1, 39)  # 6 · 40² = 9,600 vertices
+    rest = SCENE_VERTEX_BUDGET - 6 * 40**2
+    cells = parse_scene(box + explicit_cell(rest), "scene.toml")
+    assert sum(len(c.vertices) for c in cells) == SCENE_VERTEX_BUDGET
+    message = error_of(box + explicit_cell(rest + 1))
+    assert message.startswith(f"scene.toml:10: cells[1].vertices: the scene's cells would have"
+                              f" {SCENE_VERTEX_BUDGET + 1:,} vertices")
