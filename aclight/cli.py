@@ -902,6 +902,85 @@ def schema(
         raise typer.Exit(EXIT_FINDINGS)
 
 
+@app.command()
+def fuzz(
+    paths: Annotated[
+        Optional[list[str]],
+        typer.Argument(metavar="[PATH]...", help="More captures or scene files (or folders of them) to mutate."),
+    ] = None,
+    mutants: Annotated[int, typer.Option("--mutants", "-n", min=1, help="How many mutants to try.")] = 2000,
+    seed: Annotated[int, typer.Option("--seed", help="The campaign: the same seed makes the same mutants.")] = 0,
+    timeout: Annotated[
+        float, typer.Option("--timeout", callback=_positive("the time bound"), help="Seconds each mutant may take.")
+    ] = 2.0,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")] = 2,
+    save: Annotated[
+        Optional[Path], typer.Option("--save", help="Write each finding's reproducer into this folder.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON document on stdout.")] = False,
+) -> None:
+    """Mutate every saved capture and scene file; exit 1 when a mutant crashes, hangs, breaks
+    the JSON schema or --strict, or changes a light it did not touch."""
+    from rich.progress import Progress
+
+    from . import fuzz as fz
+
+    try:
+        targets = fz.find_targets(paths or ())
+    except InputError as exc:
+        raise fail(str(exc), EXIT_INPUT) from None
+    with Progress(console=err, transient=True, disable=as_json or not err.is_terminal) as bar:
+        task = bar.add_task("mutants", total=mutants)
+        campaign = fz.run_campaign(targets, mutants, seed=seed, timeout=timeout, jobs=jobs,
+                                   progress=lambda done, total: bar.update(task, completed=done))
+    if save is not None:
+        fz.save_findings(campaign, save)
+    if as_json:
+        _json_dump(json.dumps(campaign.as_dict()))
+    else:
+        out.print(_fuzz_view(campaign))
+    if campaign.failures:
+        raise typer.Exit(EXIT_FINDINGS)
+
+
+def _fuzz_view(campaign):
+    """The campaign as tables: mutants per kind, then each finding with its first reproducer."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    from . import report
+    from .fuzz import HANG_RETRY_FACTOR
+
+    kinds = report.compact_table()
+    for name, justify in (("mutation", "left"), ("tried", "right"), ("failed", "right")):
+        kinds.add_column(name, justify=justify)
+    for kind, tried in campaign.tried.items():
+        failed = campaign.failed.get(kind, 0)
+        kinds.add_row(kind, f"{tried:,}", Text(f"{failed:,}", style="red" if failed else "green"))
+    parts = [Text(f"aclight fuzz: {campaign.mutants:,} mutants of {sum(campaign.targets.values())} files"
+                  f" ({', '.join(f'{n} {k}' for k, n in sorted(campaign.targets.items()))}), seed {campaign.seed},"
+                  f" {campaign.seconds:.1f} s on {campaign.jobs} workers", style="bold"), kinds]
+    if campaign.findings:
+        found = Table(show_lines=False, box=None, pad_edge=False)
+        for name in ("check", "mutants", "first reproducer"):
+            found.add_column(name, overflow="fold")
+        for f in campaign.findings.values():
+            where = f.saved or f"{f.target}, mutant {f.index} ({f.kind})"
+            size = f"{len(f.reproducer):,} bytes" + (", minimized" if f.minimized else "")
+            found.add_row(Text(f.check, style="red"), f"{f.count:,}", Text(f"{f.message}\n  {where}; {size}"))
+        parts.append(found)
+    checks = ", ".join(f"{n:,} {c}" for c, n in campaign.by_check.items()) or "none"
+    parts.append(Text(
+        f"{campaign.failures:,} of {sum(campaign.tried.values()):,} mutants failed (failures by check: {checks});"
+        f" {campaign.deep_runs:,} also ran the commands in process, {campaign.subprocess_runs:,} as a real"
+        f" aclight process; {campaign.slow} over {campaign.timeout:g} s once but within"
+        f" {HANG_RETRY_FACTOR}× on the retry", style="red" if campaign.failures else "green"))
+    parts.append(Text(f"rerun: aclight fuzz --mutants {campaign.mutants} --seed {campaign.seed}"
+                      f" --timeout {campaign.timeout:g} --jobs {campaign.jobs}"))
+    return Group(*parts)
+
+
 @bench_app.callback()
 def bench_methods(
     ctx: typer.Context,
@@ -1033,7 +1112,7 @@ METAVARS = {
     "frame": "N", "scene": "FILE", "out_log": "FILE", "chart": "FILE", "pid": "PID", "cdb": "PATH",
     "lit_varying": "NAME", "diffuse_val": "M", "interval": "SECONDS", "wait": "SECONDS", "timeout": "SECONDS",
     "size_mb": "MB", "runs": "N", "seed": "N", "forms": "dt,printf", "directory": "DIR", "condition": "CONDITION",
-    "script": "NAME",
+    "script": "NAME", "mutants": "N", "jobs": "N", "save": "DIR",
 }
 """What each option's value is, for --help (typer would print Python type names)."""
 
