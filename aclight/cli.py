@@ -1160,11 +1160,23 @@ EXIT_INTERNAL = 4
 """An error in aclight itself (a bug), never a finding: a gate tells it apart from 1."""
 
 
+def quiet_numeric_warnings() -> None:
+    """Drop numpy's floating-point RuntimeWarnings (overflow, an invalid value in a cast or
+    a product) raised in aclight or numpy: a hostile value (a vertex at FLT_MAX, a placement
+    of infinity) printed two lines of numpy source per operation, while aclight reports the
+    value itself as a diagnostic. ``--debug`` keeps them."""
+    import warnings
+
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"(aclight|numpy)(\.|$)")
+
+
 def main() -> None:
     """``aclight``: usage errors as one line (exit 2), an unexpected error as one line
     saying "internal error" (exit 4; ``--debug`` or ACLIGHT_DEBUG=1 shows the traceback)."""
     debug = "--debug" in sys.argv[1:] or os.environ.get("ACLIGHT_DEBUG") == "1"
     args = [a for a in sys.argv[1:] if a != "--debug"]
+    if not debug:
+        quiet_numeric_warnings()
     command = cli_command()
     try:
         code = command.main(args=args, prog_name="aclight", standalone_mode=False)

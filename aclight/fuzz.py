@@ -9,6 +9,8 @@ finding can be made again; each is checked for:
 - ``hang``: no answer within the time bound (twice: the second time with 4 × the bound, so a
   loaded machine is not taken for a hang); the worker is killed and replaced;
 - ``memory``: a MemoryError under the workers' address-space limit;
+- ``warning``: a Python warning (numpy's RuntimeWarning on a huge value, say) that the
+  command line would print to stderr beside its one-line messages;
 - ``schema``: ``parse --json`` that is not valid JSON or not a valid ``Capture`` (the model
   ``schemas/capture.schema.json`` is generated from; a test pins the file to the model);
 - ``exit``: a command run in process or as a real subprocess (a sample) that exits outside
@@ -61,6 +63,10 @@ MEMORY_LIMIT = 3 << 30
 
 CLI_TIMEOUT = 60.0
 """Seconds a real ``aclight`` subprocess may take (start-up included) before it is a hang."""
+
+DEEP_TIMEOUT = 30.0
+"""Seconds added to the bound of a mutant that also runs the commands in process (eval and
+diff on the hall take 0.4 s; the margin is for a machine shared with other work)."""
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -274,6 +280,7 @@ class Clean:
     frames: int
     lights: dict[LightKey, bytes]
     lines: LightLines | None
+    cells: bool  # any cell geometry: eval and diff have walls to light
 
 
 def light_bits(value) -> bytes:
@@ -318,7 +325,8 @@ def clean_of(target: Target) -> Clean:
         first = {(i, light.list, light.index): light.line
                  for i, f in enumerate(capture.frames) for light in f.lights}
         ll = light_lines(text_of(target.data), [f.line for f in capture.frames], first) if first else None
-        found = _CLEAN[target.name] = Clean(len(capture.frames), light_table(capture), ll)
+        found = _CLEAN[target.name] = Clean(len(capture.frames), light_table(capture), ll,
+                                            any(f.cells for f in capture.frames))
     return found
 
 
@@ -565,6 +573,35 @@ def _scene_edit(rng, t):
     return tx.encode(lines), f"key or string {_show(s)} inserted"
 
 
+HOSTILE_DWORDS = ("7f7fffff", "ff7fffff", "7f800000", "ff800000", "7fc00000", "ffc00000", "7f800001", "00000001",
+                  "80000000", "80000001", "00800000", "4f000000", "5f800000", "ffffffff", "7fffffff", "3f800001")
+"""float32 bit patterns at every edge: ±FLT_MAX, ±inf, NaNs, denormals, -0, 2^31, 2^64, 1 + ulp."""
+
+_DWORD_ROW = re.compile(r"^(?:ACL1 (?:mem|vtx|cell|tri|hwslot) |[0-9a-fA-F]{8}  )")
+
+
+def _engine_values(rng, t):
+    """Captures with walls only: dwords of lights, vertices or placements set to float32
+    edge values, so that eval and diff (run on a share of these) meet them in the engines."""
+    if not clean_of(t).cells:
+        return None
+    tx = text_of(t.data)
+    lines = list(tx.lines)
+    changed = []
+    for _ in range(rng.randint(1, 3)):
+        k = _pick_line(rng, lines, _DWORD_ROW)
+        if k is None:
+            return None
+        spans = [m.span() for m in re.finditer(r"(?<![0-9a-fA-F`])[0-9a-fA-F]{8}(?![0-9a-fA-F`])", lines[k])][1:]
+        if not spans:
+            continue
+        a, b = rng.choice(spans)
+        dword = rng.choice(HOSTILE_DWORDS)
+        lines[k] = lines[k][:a] + dword + lines[k][b:]
+        changed.append((k, dword))
+    return tx.encode(lines), f"dwords set to float32 edge values: {changed} (line, dword)"
+
+
 # --- corruptions confined to one light's lines ------------------------------------------
 
 
@@ -694,6 +731,7 @@ MUTATIONS: dict[str, tuple[Mutation, frozenset[str]]] = {
     "hostile-number": (_hostile_number, frozenset({"capture", "scene"})),
     "markup": (_markup, frozenset({"capture", "scene"})),
     "control-in-row": (_control_in_rows, frozenset({"capture"})),
+    "engine-values": (_engine_values, frozenset({"capture"})),
     "scene-values": (_scene_edit, frozenset({"scene"})),
     "one-light-number": (_light_number, frozenset({"capture"})),
     "one-light-extra-token": (_light_extra_token, frozenset({"capture"})),
@@ -749,6 +787,34 @@ def _crash(stage: str, exc: BaseException) -> Failure:
                    f"{stage}: {type(exc).__name__} at {place}: {text}")
 
 
+class _Warnings:
+    """Warnings raised inside the block, as findings: the command line would print each
+    to stderr (numpy's RuntimeWarning on a huge value: several lines, not aclight's one)."""
+
+    def __init__(self, stage: str) -> None:
+        self.stage = stage
+        self.failures: list[Failure] = []
+
+    def __enter__(self) -> _Warnings:
+        import warnings
+
+        self._context = warnings.catch_warnings(record=True)
+        self._caught = self._context.__enter__()
+        warnings.simplefilter("always")
+        from .cli import quiet_numeric_warnings
+
+        quiet_numeric_warnings()  # as `aclight` itself runs: only what it would print counts
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._context.__exit__(*exc)
+        for w in self._caught[:1]:
+            place = f"{Path(w.filename).name}:{w.lineno}"
+            self.failures.append(Failure("warning", f"warning {self.stage} {w.category.__name__} {place}",
+                                         f"{self.stage}: {w.category.__name__} at {place} reaches stderr:"
+                                         f" {' '.join(str(w.message).split())[:100]}"))
+
+
 def _finding(d) -> bool:
     return d.severity in ("error", "warning")
 
@@ -758,12 +824,16 @@ def check_capture(m: Mutant, target: Target, deep: bool, subprocess_run: bool, w
     from .schemas import Capture
 
     failures: list[Failure] = []
-    try:
-        capture = read_text(m.data, target.name)
-    except AclightError:
+    with _Warnings("parse") as caught:
+        try:
+            capture = read_text(m.data, target.name)
+        except AclightError:
+            capture = None
+        except Exception as exc:  # noqa: BLE001 -- the check is that nothing else escapes
+            return [_crash("parse", exc)]
+    failures += caught.failures
+    if capture is None:
         return failures
-    except Exception as exc:  # noqa: BLE001 -- the check is that nothing else escapes
-        return [_crash("parse", exc)]
     try:
         doc = capture.model_dump_json()
     except Exception as exc:  # noqa: BLE001
@@ -828,14 +898,15 @@ def check_scene(m: Mutant, target: Target, deep: bool, subprocess_run: bool, wor
 
     path = workdir / "mutant.toml"
     path.write_bytes(m.data)
-    try:
-        load_scene(path)
-        readable = True
-    except AclightError:
-        readable = False
-    except Exception as exc:  # noqa: BLE001
-        return [_crash("scene", exc)]
-    failures: list[Failure] = []
+    with _Warnings("scene") as caught:
+        try:
+            load_scene(path)
+            readable = True
+        except AclightError:
+            readable = False
+        except Exception as exc:  # noqa: BLE001
+            return [_crash("scene", exc)]
+    failures: list[Failure] = list(caught.failures)
     if deep:
         from .bundled import hall_capture
 
@@ -858,6 +929,9 @@ def _exit_failures(command: str, code: int, stderr: str, expected: int | None) -
                            f"aclight {command} exited {code} where its findings give {expected}"))
     if "Traceback" in stderr:
         out.append(Failure("crash", f"traceback {command}", f"aclight {command} printed a traceback"))
+    elif "Warning:" in stderr:
+        out.append(Failure("warning", f"warning {command}", f"aclight {command} printed a Python warning:"
+                           f" {' '.join(stderr.split())[:120]}"))
     return out
 
 
@@ -892,11 +966,12 @@ def run_command(args: list[str]) -> tuple[int, str, str]:
 
 
 def _in_process(args: list[str], command: str, expected: int | None) -> list[Failure]:
-    try:
-        code, _, stderr = run_command(args)
-    except Exception as exc:  # noqa: BLE001 -- main() would call it an internal error (exit 4)
-        return [_crash(command, exc)]
-    return _exit_failures(command, code, stderr, expected)
+    with _Warnings(command) as caught:
+        try:
+            code, _, stderr = run_command(args)
+        except Exception as exc:  # noqa: BLE001 -- main() would call it an internal error (exit 4)
+            return [_crash(command, exc)]
+    return caught.failures + _exit_failures(command, code, stderr, expected)
 
 
 def _subprocess(args: list[str], command: str, expected: int | None, json_schema=None) -> list[Failure]:
@@ -928,11 +1003,31 @@ class Settings:
     subprocess_every: int = 0  # every Nth mutant also runs a real aclight process (0: never)
 
 
+ENGINE_VALUES_DEEP_EVERY = 4
+"""Of the engine-values mutants, every 4th runs eval and diff in process (0.4 s each: all of
+them would double the campaign's time)."""
+
+
+def is_deep(settings: Settings, index: int) -> bool:
+    """Whether mutant ``index`` also runs the commands in process."""
+    if not settings.deep_every:
+        return False
+    kinds = list(MUTATIONS)
+    if kinds[index % len(kinds)] == "engine-values":
+        return (index // len(kinds)) % ENGINE_VALUES_DEEP_EVERY == 0
+    return index % settings.deep_every == 0
+
+
+def is_subprocess(settings: Settings, index: int) -> bool:
+    """Whether mutant ``index`` also runs as a real aclight process."""
+    return settings.subprocess_every > 0 and index % settings.subprocess_every == 1 % settings.subprocess_every
+
+
 def check_index(targets: Sequence[Target], settings: Settings, index: int, workdir: Path) -> tuple[Mutant, list[Failure]]:
     m = mutant(targets, settings.seed, index)
     target = next(t for t in targets if t.name == m.target)
-    deep = settings.deep_every > 0 and index % settings.deep_every == 0
-    sub = settings.subprocess_every > 0 and index % settings.subprocess_every == 1 % settings.subprocess_every
+    deep = is_deep(settings, index)
+    sub = is_subprocess(settings, index)
     check = check_scene if target.kind == "scene" else check_capture
     return m, check(m, target, deep, sub, workdir)
 
@@ -1037,9 +1132,6 @@ def _worker(conn, targets: Sequence[Target], settings: Settings) -> None:
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
     except (ImportError, ValueError, OSError):  # not on Windows; a lower hard limit already
         pass
-    import warnings
-
-    warnings.simplefilter("ignore")  # numpy's RuntimeWarnings on hostile values are not findings
     with tempfile.TemporaryDirectory(prefix="aclight-fuzz-") as tmp:
         workdir = Path(tmp)
         while True:
@@ -1130,10 +1222,10 @@ def run_campaign(targets: Sequence[Target], mutants: int, seed: int = 0, timeout
 
     def bound(index: int) -> float:
         extra = 0.0
-        if deep_every and index % deep_every == 0:
-            extra += 30.0
-        if subprocess_every and index % subprocess_every == 1 % subprocess_every:
-            extra += 2 * CLI_TIMEOUT
+        if is_deep(settings, index):
+            extra += DEEP_TIMEOUT
+        if is_subprocess(settings, index):
+            extra += CLI_TIMEOUT
         return timeout + extra
 
     started = time.monotonic()
@@ -1146,9 +1238,9 @@ def run_campaign(targets: Sequence[Target], mutants: int, seed: int = 0, timeout
         nonlocal done
         done += 1
         result.tried[kind] += 1
-        if deep_every and index % deep_every == 0:
+        if is_deep(settings, index):
             result.deep_runs += 1
-        if subprocess_every and index % subprocess_every == 1 % subprocess_every:
+        if is_subprocess(settings, index):
             result.subprocess_runs += 1
         failures = list(failures)
         if failures:

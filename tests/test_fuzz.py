@@ -46,7 +46,8 @@ def test_small_campaign_tries_every_kind_on_every_kind_of_input(small_campaign):
     assert sum(small_campaign.tried.values()) == SMALL
     assert set(small_campaign.tried) == set(fuzz.MUTATIONS)
     assert small_campaign.targets["capture"] >= 30 and small_campaign.targets["scene"] >= 1
-    assert small_campaign.deep_runs == SMALL // 8 + (SMALL % 8 > 0)
+    # every 8th mutant, and every 4th of the engine-values ones, also ran the commands
+    assert SMALL // 10 < small_campaign.deep_runs < SMALL // 6
 
 
 def test_small_campaign_finds_no_crash_hang_schema_or_exit_failure(small_campaign):
@@ -283,3 +284,41 @@ def test_parser_dt_echo_deleted_never_writes_into_the_previous_light():
     broken, after = lights(CASES / "dt-echo-deleted.log")
     s0 = ("static", 0)
     assert bits(after[s0]) == bits(before[s0]) or reported(broken, s0)
+
+
+# ----------------------------------------------------------------------------- what it found outside the parser
+
+RECORDS = ROOT / "captures" / "fixtures" / "printf-records.log"
+
+
+def run_aclight(*args: str):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "aclight", *args], capture_output=True, text=True, timeout=120)
+
+
+def with_dword(tmp_path, old: str, new: str) -> Path:
+    text = RECORDS.read_text(encoding="utf-8")
+    assert text.count(old) == 1
+    path = tmp_path / "hostile.log"
+    path.write_text(text.replace(old, new), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("old, new", [
+    # a vertex at x = FLT_MAX: the wall grouping's weld keys overflowed their cast
+    ("ACL1 vtx a9b40105 00000000 c0000000", "ACL1 vtx a9b40105 00000000 7f7fffff"),
+    # a vertex at z = infinity: the cell-to-landblock transform and the face normals multiplied inf by 0
+    ("ACL1 vtx a9b40105 00000000 c0000000 c0000000 00000000", "ACL1 vtx a9b40105 00000000 c0000000 c0000000 7f800000"),
+], ids=["vertex-at-float32-max", "vertex-at-infinity"])
+def test_hostile_float_in_a_cell_prints_no_runtime_warning(tmp_path, old, new):
+    """numpy printed two lines of its source per operation on stderr (RuntimeWarning), beside
+    aclight's one-line messages; every line on stderr is aclight's own now."""
+    path = with_dword(tmp_path, old, new)
+    for command in (["diff", str(path)], ["eval", str(path)], ["parse", "--strict", str(path)]):
+        done = run_aclight(*command)
+        assert done.returncode in (0, 1, 3), done.stderr
+        assert "Warning" not in done.stderr, done.stderr
+    debug = run_aclight("diff", str(path), "--debug")  # --debug keeps them, for whoever looks into it
+    assert "RuntimeWarning" in debug.stderr
