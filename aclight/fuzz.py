@@ -851,7 +851,14 @@ def check_capture(m: Mutant, target: Target, deep: bool, subprocess_run: bool, w
         path.write_bytes(m.data)
         expected = 3 if not capture.frames else 1 if any(_finding(d) for d in capture.diagnostics) else 0
         if deep:
+            from .schemas import Frame
+
             failures += _in_process(["parse", "--strict", str(path)], "parse --strict", expected)
+            failures += _in_process(["watch", "--json", "--interval", "0.01", "-"], "watch --json -", None,
+                                    stdin=m.data, ndjson=Frame)
+            clean = workdir / "clean.log"
+            clean.write_bytes(target.data)
+            failures += _in_process(["diff", str(clean), str(path)], "diff CLEAN MUTANT", None)
             if any(f.cells for f in capture.frames):
                 failures += _in_process(["diff", str(path)], "diff", None)
                 failures += _in_process(["eval", "--json", str(path)], "eval --json", None)
@@ -938,7 +945,7 @@ def _exit_failures(command: str, code: int, stderr: str, expected: int | None) -
 _COMMAND = None
 
 
-def run_command(args: list[str]) -> tuple[int, str, str]:
+def run_command(args: list[str], stdin: bytes = b"") -> tuple[int, str, str]:
     """``aclight ARGS`` in this process as ``aclight.cli.main`` runs it, but with the
     click command built once (building it costs 50 ms) and an exception that is not a
     click one left to propagate, so its place is known: (exit code, stdout, stderr)."""
@@ -951,7 +958,7 @@ def run_command(args: list[str]) -> tuple[int, str, str]:
         _COMMAND = cli_command()
     out, err = io.StringIO(), io.StringIO()
     saved = sys.stdout, sys.stderr, sys.stdin
-    sys.stdout, sys.stderr, sys.stdin = out, err, io.TextIOWrapper(io.BytesIO())
+    sys.stdout, sys.stderr, sys.stdin = out, err, io.TextIOWrapper(io.BytesIO(stdin))
     try:
         code = _COMMAND.main(args=args, prog_name="aclight", standalone_mode=False)
     except click_errors.UsageError:
@@ -965,13 +972,24 @@ def run_command(args: list[str]) -> tuple[int, str, str]:
     return (code if isinstance(code, int) else 0), out.getvalue(), err.getvalue()
 
 
-def _in_process(args: list[str], command: str, expected: int | None) -> list[Failure]:
+def _in_process(args: list[str], command: str, expected: int | None, stdin: bytes = b"",
+                ndjson=None) -> list[Failure]:
+    """``ndjson``: the model each line of stdout must be (``watch --json``)."""
     with _Warnings(command) as caught:
         try:
-            code, _, stderr = run_command(args)
+            code, stdout, stderr = run_command(args, stdin)
         except Exception as exc:  # noqa: BLE001 -- main() would call it an internal error (exit 4)
             return [_crash(command, exc)]
-    return caught.failures + _exit_failures(command, code, stderr, expected)
+    failures = caught.failures + _exit_failures(command, code, stderr, expected)
+    if ndjson is not None:
+        for n, line in enumerate(stdout.splitlines(), start=1):
+            try:
+                ndjson.model_validate_json(line)
+            except Exception as exc:  # noqa: BLE001
+                failures.append(Failure("schema", f"schema {command} {type(exc).__name__}",
+                                        f"aclight {command}: line {n} of its output is not a valid frame"))
+                break
+    return failures
 
 
 def _subprocess(args: list[str], command: str, expected: int | None, json_schema=None) -> list[Failure]:
@@ -999,13 +1017,13 @@ def _subprocess(args: list[str], command: str, expected: int | None, json_schema
 @dataclass(frozen=True)
 class Settings:
     seed: int = 0
-    deep_every: int = 16  # every Nth mutant also runs the commands in process
+    deep_every: int = 32  # every Nth mutant also runs the commands in process
     subprocess_every: int = 0  # every Nth mutant also runs a real aclight process (0: never)
 
 
-ENGINE_VALUES_DEEP_EVERY = 4
-"""Of the engine-values mutants, every 4th runs eval and diff in process (0.4 s each: all of
-them would double the campaign's time)."""
+ENGINE_VALUES_DEEP_EVERY = 16
+"""Of the engine-values mutants, every 16th runs eval and diff in process: they take 0.4 s
+on the hall, 80 times a plain mutant, so all of them would triple the campaign's time."""
 
 
 def is_deep(settings: Settings, index: int) -> bool:
@@ -1207,7 +1225,7 @@ class _Pool:
 
 
 def run_campaign(targets: Sequence[Target], mutants: int, seed: int = 0, timeout: float = 2.0, jobs: int = 2,
-                 deep_every: int = 16, subprocess_every: int | None = None, minimize_first: bool = True,
+                 deep_every: int = 32, subprocess_every: int | None = None, minimize_first: bool = True,
                  progress: Callable[[int, int], None] | None = None) -> Campaign:
     """``mutants`` mutants of ``targets`` from ``seed``, checked over ``jobs`` workers, each
     within ``timeout`` seconds (in-process command runs and subprocess runs get their own,
@@ -1215,7 +1233,8 @@ def run_campaign(targets: Sequence[Target], mutants: int, seed: int = 0, timeout
     from multiprocessing.connection import wait
 
     if subprocess_every is None:
-        subprocess_every = max(100, mutants // 200) if mutants >= 100 else 0
+        # about 100 real processes a campaign: each costs a start-up (0.5 s), 100 plain mutants
+        subprocess_every = max(100, mutants // 100) if mutants >= 100 else 0
     settings = Settings(seed, deep_every, subprocess_every)
     result = Campaign(seed, mutants, timeout, jobs)
     result.targets = dict(Counter(t.kind for t in targets))

@@ -46,7 +46,7 @@ def test_small_campaign_tries_every_kind_on_every_kind_of_input(small_campaign):
     assert sum(small_campaign.tried.values()) == SMALL
     assert set(small_campaign.tried) == set(fuzz.MUTATIONS)
     assert small_campaign.targets["capture"] >= 30 and small_campaign.targets["scene"] >= 1
-    # every 8th mutant, and every 4th of the engine-values ones, also ran the commands
+    # every 8th mutant, and every 16th of the engine-values ones, also ran the commands
     assert SMALL // 10 < small_campaign.deep_runs < SMALL // 6
 
 
