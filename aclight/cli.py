@@ -906,7 +906,7 @@ def schema(
 def fuzz(
     paths: Annotated[
         Optional[list[str]],
-        typer.Argument(metavar="[PATH]...", help="More captures or scene files (or folders of them) to mutate."),
+        typer.Argument(metavar="PATH", help="More captures or scene files (or folders of them) to mutate."),
     ] = None,
     mutants: Annotated[int, typer.Option("--mutants", "-n", min=1, help="How many mutants to try.")] = 2000,
     seed: Annotated[int, typer.Option("--seed", help="The campaign: the same seed makes the same mutants.")] = 0,
@@ -950,12 +950,13 @@ def _fuzz_view(campaign):
     from rich.text import Text
 
     from . import report
-    from .fuzz import HANG_RETRY_FACTOR
+    from .fuzz import HANG_RETRY_FACTOR, MUTATIONS
 
+    order = {kind: n for n, kind in enumerate(MUTATIONS)}
     kinds = report.compact_table()
     for name, justify in (("mutation", "left"), ("tried", "right"), ("failed", "right")):
         kinds.add_column(name, justify=justify)
-    for kind, tried in campaign.tried.items():
+    for kind, tried in sorted(campaign.tried.items(), key=lambda kv: order.get(kv[0], len(order))):
         failed = campaign.failed.get(kind, 0)
         kinds.add_row(kind, f"{tried:,}", Text(f"{failed:,}", style="red" if failed else "green"))
     parts = [Text(f"aclight fuzz: {campaign.mutants:,} mutants of {sum(campaign.targets.values())} files"

@@ -749,10 +749,8 @@ def mutant(targets: Sequence[Target], seed: int, index: int) -> Mutant:
     kind = kinds[index % len(kinds)]
     function, applies = MUTATIONS[kind]
     fits = [t for t in targets if t.kind in applies]
-    for _ in range(12):
-        if not fits:
-            break
-        target = rng.choice(fits)
+    rng.shuffle(fits)
+    for target in fits:  # a kind that fits only some inputs (rows, walls) tries each in turn
         made = function(rng, target)
         if made is not None:
             data, what, *rest = made

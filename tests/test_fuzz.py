@@ -276,6 +276,17 @@ def test_parser_mem_formfeed_in_a_dword_leaves_the_other_fields_of_the_light():
         assert getattr(b, name) == getattr(a, name), name
 
 
+@pytest.mark.xfail(strict=True, reason="a bad token in a dd row goes unsaid when a later dt dump fills the field")
+def test_parser_em_dash_in_a_dd_word_is_reported_though_a_dt_dump_follows():
+    """`00000—000` in the first light's dd row (+0x64, its D3DLIGHT9 Phi) is no number: the light
+    then takes that field from the dt dump after it and stops being exact, and nothing says
+    which token was refused (the same token with no dt after it is a not-a-number error)."""
+    _, before = lights(CASES / "base-dd-then-dt.log")
+    broken, after = lights(CASES / "dd-em-dash-in-a-word-then-dt.log")
+    assert before[("static", 0)].exact and not after[("static", 0)].exact
+    assert reported(broken, ("static", 0))
+
+
 @pytest.mark.xfail(strict=True, reason="a deleted dt command line lets the next light's dump overwrite the previous light")
 def test_parser_dt_echo_deleted_never_writes_into_the_previous_light():
     """Without `dt acclient!RenderLight 00867484 -r3`, light 1's members follow light 0's

@@ -49,6 +49,14 @@ def bases() -> None:
     write("base-mem.log", frame)
     write("base-mem-reordered.log", frame[:7] + [d1, d0] + frame[9:])
 
+    # dd rows of static light 0 and 1, then a dt of static light 0 (mixed-forms: CRLF kept)
+    mixed = lines("mixed-forms.log")
+    world = [line.replace("00000003", "00000002") for line in mixed[62:80]]
+    dynamic = ["0:000> dd 0086a848 L1\r", "0086a848  00000000\r"]
+    rows, dt0 = mixed[82:112], mixed[157:216]
+    assert rows[0].startswith("0:000> dd 008673a8") and dt0[0].startswith("0:000> dt acclient!RenderLight 008673a8")
+    write("base-dd-then-dt.log", world + dynamic + rows + dt0, HIT.replace("\n", "\r\n"))
+
     # dt: the world at -r1 (2 static lights, no dynamic), static lights 0 and 1 at -r3
     body = lines("prompts-x86.log")[17:178]
     assert body[0] == "1:001> g" and body[43].startswith("1:001:x86> dt acclient!RenderLight 008673a8")
@@ -85,6 +93,8 @@ def cases() -> None:
     case("mem-extra-token.log", "base-mem.log", " ".join(s0), " ".join(s0[:33] + ["00000000"] + s0[33:]))
     d0 = record_of("base-mem-reordered.log", "0086a84c")
     case("mem-formfeed-spills-into-next-light.log", "base-mem-reordered.log", " ".join(d0), cut_dword(d0, 30, "\f"))
+    case("dd-em-dash-in-a-word-then-dt.log", "base-dd-then-dt.log", "00867408  00000000 00000000 ffffffff a9b40105",
+         "00867408  00000000 00000\u2014000 ffffffff a9b40105")
     case("dt-echo-deleted.log", "base-dt.log", "1:001:x86> dt acclient!RenderLight 00867484 -r3\n", "")
 
 
