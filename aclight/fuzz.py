@@ -11,8 +11,9 @@ finding can be made again; each is checked for:
 - ``memory``: a MemoryError under the workers' address-space limit;
 - ``warning``: a Python warning (numpy's RuntimeWarning on a huge value, say) that the
   command line would print to stderr beside its one-line messages;
-- ``schema``: ``parse --json`` that is not valid JSON or not a valid ``Capture`` (the model
-  ``schemas/capture.schema.json`` is generated from; a test pins the file to the model);
+- ``schema``: ``parse --json`` as the command streams it that is not valid JSON, not a valid
+  ``ParseDocument`` (the model ``schemas/parse.schema.json`` is generated from; a test pins
+  the file to the model), or not the document the models give;
 - ``exit``: a command run in process or as a real subprocess (a sample) that exits outside
   {0, 1, 2, 3}, prints a traceback, or whose ``--strict`` exit is not 1 while a diagnostic is
   an error or a warning (3 when nothing could be read, 0 when nothing was found);
@@ -818,8 +819,8 @@ def _finding(d) -> bool:
 
 
 def check_capture(m: Mutant, target: Target, deep: bool, subprocess_run: bool, workdir: Path) -> list[Failure]:
+    from .contracts import ParseDocument
     from .parse import read_text
-    from .schemas import Capture
 
     failures: list[Failure] = []
     with _Warnings("parse") as caught:
@@ -832,16 +833,7 @@ def check_capture(m: Mutant, target: Target, deep: bool, subprocess_run: bool, w
     failures += caught.failures
     if capture is None:
         return failures
-    try:
-        doc = capture.model_dump_json()
-    except Exception as exc:  # noqa: BLE001
-        return [_crash("parse --json", exc)]
-    try:
-        json.loads(doc)
-        Capture.model_validate_json(doc)
-    except Exception as exc:  # noqa: BLE001
-        failures.append(Failure("schema", f"schema {type(exc).__name__}",
-                                f"parse --json is not a valid Capture: {' '.join(str(exc).split())[:160]}"))
+    failures += _check_json(m, target, capture)
     if m.confined is not None:
         failures += _check_confined(m, target, capture)
     if deep or subprocess_run:
@@ -862,7 +854,36 @@ def check_capture(m: Mutant, target: Target, deep: bool, subprocess_run: bool, w
                 failures += _in_process(["eval", "--json", str(path)], "eval --json", None)
         if subprocess_run:
             failures += _subprocess(["parse", "--strict", "--json", str(path)], "parse --strict --json",
-                                    expected, json_schema=Capture)
+                                    expected, json_schema=ParseDocument)
+    return failures
+
+
+def _check_json(m: Mutant, target: Target, capture) -> list[Failure]:
+    """``parse --json`` as the command writes it (streamed while reading, not from the
+    models): a valid ``ParseDocument`` (the model ``schemas/parse.schema.json`` and
+    ``capture.schema.json`` are generated from), and the same document the models give."""
+    from .contracts import ParseDocument
+    from .parse import FrameStream, write_json
+
+    out = io.StringIO()
+    with _Warnings("parse --json") as caught:
+        try:
+            write_json(FrameStream(io.BytesIO(m.data), target.name), out)
+        except AclightError:
+            return caught.failures
+        except Exception as exc:  # noqa: BLE001
+            return [_crash("parse --json", exc)]
+    failures = caught.failures
+    text = out.getvalue()
+    try:
+        streamed = json.loads(text)
+        ParseDocument.model_validate_json(text)
+    except Exception as exc:  # noqa: BLE001
+        return failures + [Failure("schema", f"schema parse --json {type(exc).__name__}",
+                                   f"parse --json is not a valid document: {' '.join(str(exc).split())[:160]}")]
+    if streamed != json.loads(capture.model_dump_json()):
+        failures.append(Failure("schema", "schema parse --json differs from the models",
+                                "parse --json (streamed) is not the document the models give"))
     return failures
 
 
@@ -1005,7 +1026,7 @@ def _subprocess(args: list[str], command: str, expected: int | None, json_schema
             json_schema.model_validate_json(done.stdout)
         except Exception as exc:  # noqa: BLE001
             failures.append(Failure("schema", f"schema cli {type(exc).__name__}",
-                                    f"aclight {command} printed JSON that is not a valid Capture"))
+                                    f"aclight {command} printed JSON that is not a valid document"))
     return failures
 
 

@@ -11,6 +11,7 @@ unmarked; the others pin the fix.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import struct
@@ -111,6 +112,28 @@ def test_other_light_check_fails_when_a_light_outside_the_corruption_changes():
     # the same change, said to be the second light's, is no failure
     m = confined_mutant("base-dd.log", b"00867544  3f7ae148", b"00867544  3f7ae149", {(0, "static", 1)})
     assert fuzz._check_confined(m, target, read_text(m.data, "m")) == []
+
+
+def test_json_check_fails_on_a_streamed_document_that_is_invalid_or_not_the_models(monkeypatch):
+    import aclight.parse
+
+    data = (CASES / "base-dd.log").read_bytes()
+    target = fuzz.Target("base-dd.log", "capture", data)
+    m = fuzz.Mutant(0, "base-dd.log", "test", data, "test")
+    capture = read_text(data, "base-dd.log")
+    assert fuzz._check_json(m, target, capture) == []
+    real = aclight.parse.write_json
+
+    def writes(text):
+        return lambda fs, out, frame=None: out.write(text)
+
+    monkeypatch.setattr(aclight.parse, "write_json", writes('{"source": 1}'))
+    assert [f.check for f in fuzz._check_json(m, target, capture)] == ["schema"]
+    out = io.StringIO()
+    real(aclight.parse.FrameStream(io.BytesIO(data), "base-dd.log"), out)
+    assert '"lines":52' in out.getvalue()  # the base's 52 lines, said one too many below
+    monkeypatch.setattr(aclight.parse, "write_json", writes(out.getvalue().replace('"lines":52', '"lines":53')))
+    assert [f.signature for f in fuzz._check_json(m, target, capture)] == ["schema parse --json differs from the models"]
 
 
 def test_silent_check_fails_on_a_changed_light_with_no_error_or_warning():
