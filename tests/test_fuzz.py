@@ -290,13 +290,15 @@ def test_parser_row_of_the_wrong_shape_is_reported_and_changes_no_other_light(ca
     check_row_case(case, base, corrupted, why)
 
 
-@pytest.mark.xfail(strict=True, reason="a word split by a form feed in a dd row's last row lands on the next"
-                                       " light's first dword, which only a d3d-mismatch warning follows")
-def test_parser_dd_formfeed_in_the_last_row_changes_no_other_light():
-    """`4080000\f0` makes the last row of `dd 008673a8 L37` four tokens where it prints three:
-    the fourth is static light 1's D3DLIGHT9 Type, dumped before it."""
-    check_row_case("dd-formfeed-spills-into-next-light.log", "base-dd-reordered.log", ("static", 0),
-                   "the row's fourth token is the next light's")
+@pytest.mark.parametrize("case", ["dd-formfeed-spills-into-next-light.log", "dd-extra-token-in-the-last-row-spills.log"])
+@pytest.mark.xfail(strict=True, reason="a 4th token in the last row of a dd dump (3 dwords: L37 is 55) lands on the"
+                                       " next light's first dword, which only a d3d-mismatch warning follows")
+def test_parser_dd_fourth_token_in_the_last_row_changes_no_other_light(case):
+    """`4080000\f0` (a word split by a form feed) or one token more makes the last row of
+    `dd 008673a8 L37` four tokens where it prints three: the fourth is static light 1's
+    D3DLIGHT9 Type, dumped before it. (Found in bad-not-a-number.log, where the spilled
+    dword filled a field the next light's own dump had left unreadable.)"""
+    check_row_case(case, "base-dd-reordered.log", ("static", 0), "the row's fourth token is the next light's")
 
 
 def test_parser_mem_formfeed_in_a_dword_shifts_no_field():

@@ -86,6 +86,8 @@ def cases() -> None:
          "00867448  00000000 3f800000 3f800000 42d90000 43034000")
     case("dd-formfeed-spills-into-next-light.log", "base-dd-reordered.log", "00867478  40800000 cdcdcdcd 41033d66",
          "00867478  4080000\f0 cdcdcdcd 41033d66")
+    case("dd-extra-token-in-the-last-row-spills.log", "base-dd-reordered.log", "00867478  40800000 cdcdcdcd 41033d66",
+         "00867478  40800000 cdcdcdcd 41033d66 00000001")
     case("dq-extra-token.log", "base-dq.log", "008673a8  00000000`00000000 00000000`00000000",
          "008673a8  00000000`00000000 12345678`9abcdef0 00000000`00000000")
     s0 = record_of("base-mem.log", "008673a8")
