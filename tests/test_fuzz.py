@@ -4,9 +4,9 @@ shown to fail when they should, and the parser's findings kept as minimal files.
 The large campaign is `aclight fuzz --mutants 100000` (README, *Fuzzing*). The cases under
 tests/fuzz_cases/ are what it found inside the parser: each is a few-kB capture built from
 a fixture (a `base-*.log` beside it is the same capture unbroken, both written by
-make_cases.py), and its test states what the parser should do. Those the parser still gets
-wrong are marked xfail(strict=True), so that the fix turns them into a pass that has to be
-unmarked; the others pin the fix.
+make_cases.py), and its test states what the parser should do. The one the parser still
+gets wrong is marked xfail(strict=True), so that the fix turns it into a pass that has to
+be unmarked; the others pin the fixes.
 """
 
 from __future__ import annotations
@@ -59,7 +59,6 @@ def test_small_campaign_finds_no_crash_hang_schema_or_exit_failure(small_campaig
     assert not unexpected, [f.message for f in unexpected]
 
 
-@pytest.mark.xfail(strict=True, reason="what the parser still gets wrong: see the xfail cases below")
 def test_small_campaign_finds_nothing(small_campaign):
     assert small_campaign.failures == 0, [f.message for f in small_campaign.findings.values()]
 
@@ -291,13 +290,12 @@ def test_parser_row_of_the_wrong_shape_is_reported_and_changes_no_other_light(ca
 
 
 @pytest.mark.parametrize("case", ["dd-formfeed-spills-into-next-light.log", "dd-extra-token-in-the-last-row-spills.log"])
-@pytest.mark.xfail(strict=True, reason="a 4th token in the last row of a dd dump (3 dwords: L37 is 55) lands on the"
-                                       " next light's first dword, which only a d3d-mismatch warning follows")
 def test_parser_dd_fourth_token_in_the_last_row_changes_no_other_light(case):
     """`4080000\f0` (a word split by a form feed) or one token more makes the last row of
     `dd 008673a8 L37` four tokens where it prints three: the fourth is static light 1's
-    D3DLIGHT9 Type, dumped before it. (Found in bad-not-a-number.log, where the spilled
-    dword filled a field the next light's own dump had left unreadable.)"""
+    D3DLIGHT9 Type, dumped before it. It landed there with only a d3d-mismatch warning
+    until main's da0390b. (Found in bad-not-a-number.log, where the spilled dword filled a
+    field the next light's own dump had left unreadable.)"""
     check_row_case(case, "base-dd-reordered.log", ("static", 0), "the row's fourth token is the next light's")
 
 
@@ -327,12 +325,10 @@ def test_parser_em_dash_in_a_dd_word_is_reported_though_a_dt_dump_follows():
     assert reported(broken, ("static", 0))
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError,
-                   reason="dt's bulk reader indexes past its words on a line of dt members joined by lone CRs")
 def test_parser_dt_member_line_repeated_with_lone_crs_is_no_crash():
     """Found as a 65 kB line (one dt member repeated, each ending in a lone CR) and cut down
     by the campaign's minimizer and by hand to 25 lines, 4 repeats: IndexError in
-    ``dt._read``. Written as found, not by make_cases.py."""
+    ``dt._read`` until main's da0390b. Written as found, not by make_cases.py."""
     capture = read_text((CASES / "dt-lone-cr-repeated-member.log").read_bytes(), "dt-lone-cr-repeated-member.log")
     assert capture.frames is not None
 
