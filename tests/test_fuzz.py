@@ -4,9 +4,7 @@ shown to fail when they should, and the parser's findings kept as minimal files.
 The large campaign is `aclight fuzz --mutants 100000` (README, *Fuzzing*). The cases under
 tests/fuzz_cases/ are what it found inside the parser: each is a few-kB capture built from
 a fixture (a `base-*.log` beside it is the same capture unbroken, both written by
-make_cases.py), and its test states what the parser should do. The one the parser still
-gets wrong is marked xfail(strict=True), so that the fix turns it into a pass that has to
-be unmarked; the others pin the fixes.
+make_cases.py), and its test states what the parser should do; each pins its fix.
 """
 
 from __future__ import annotations
@@ -53,7 +51,7 @@ def test_small_campaign_tries_every_kind_on_every_kind_of_input(small_campaign):
 
 
 def test_small_campaign_finds_no_crash_hang_schema_or_exit_failure(small_campaign):
-    """Outside the parser's known row arithmetic (the xfail cases below), nothing fails."""
+    """No crash, hang, schema or exit failure, whatever the parser's row arithmetic does."""
     unexpected = [f for f in small_campaign.findings.values()
                   if f.check not in ("other-light", "silent") or not f.kind.startswith(PARSER_FAMILIES)]
     assert not unexpected, [f.message for f in unexpected]
@@ -314,11 +312,10 @@ def test_parser_mem_formfeed_in_a_dword_shifts_no_field():
             assert bits(after[key]) == bits(before[key])
 
 
-@pytest.mark.xfail(strict=True, reason="a bad token in a dd row goes unsaid when a later dt dump fills the field")
 def test_parser_em_dash_in_a_dd_word_is_reported_though_a_dt_dump_follows():
     """`00000—000` in the first light's dd row (+0x64, its D3DLIGHT9 Phi) is no number: the light
-    then takes that field from the dt dump after it and stops being exact, and nothing says
-    which token was refused (the same token with no dt after it is a not-a-number error)."""
+    then takes that field from the dt dump after it and stops being exact, and a warning
+    (damaged-dump) names the refused token (with no dt after it, a not-a-number error)."""
     _, before = lights(CASES / "base-dd-then-dt.log")
     broken, after = lights(CASES / "dd-em-dash-in-a-word-then-dt.log")
     assert before[("static", 0)].exact and not after[("static", 0)].exact
