@@ -10,7 +10,7 @@ bit-identical to the clean parse.
 import io
 import struct
 
-from conftest import FIXTURES
+from conftest import FIXTURES, light_words, mem_records
 
 from aclight.parse import FrameStream, capture_of, read_text
 
@@ -188,3 +188,16 @@ def test_a_bad_word_a_later_dump_overrides_is_still_said():
     assert said[0].light is not None and (said[0].light.list, said[0].light.index) == ("static", 0)
     assert "light.Diffuse.r" in said[0].message and "not a number" in said[0].message
     assert after == before  # the later dump's values, every light as in the clean capture
+
+
+def test_a_bracketed_hit_with_nothing_readable_keeps_the_later_frames_numbers():
+    # three hits, each ACL1 begin ... ACL1 end; the middle one loses its only record: it
+    # stays a (lightless) frame, so the third is still frame 2 with the same lights
+    hit = "ACL1 begin config_hardware_light\n" + mem_records(0x0086A84C, light_words()) + "ACL1 end config_hardware_light\n"
+    broken = hit + "ACL1 begin config_hardware_light\nACL1 end config_hardware_light\n" + hit
+    clean = read_text(hit * 3)
+    capture = read_text(broken)
+    assert [f.index for f in capture.frames] == [0, 1, 2]
+    assert capture.frames[1].lights == []
+    same = [l.model_dump(exclude={"line"}) for l in capture.frames[2].lights]
+    assert same == [l.model_dump(exclude={"line"}) for l in clean.frames[2].lights]

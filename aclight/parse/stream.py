@@ -112,6 +112,7 @@ class _FrameBuilder:
     image: MemoryImage = field(default_factory=MemoryImage)
     cells: dict[int, _CellBuilder] = field(default_factory=dict)
     hardware_slots: list[HardwareSlot] = field(default_factory=list)
+    site: bool = False  # opened by an `ACL1 begin` record: its `ACL1 end` closes it
 
     @property
     def empty(self) -> bool:
@@ -472,8 +473,10 @@ class CaptureParser:
         if kind == "end":
             # the dump of this hit is complete: the frame is finished now, not at the next
             # hit, so a live view shows it while cdb waits at the next breakpoint
-            if not self._frame.empty:
-                self._boundary(None, line)
+            # a hit the scripts bracketed stays a frame even when nothing in it could be
+            # read, so the frames after it keep their numbers
+            if not self._frame.empty or self._frame.site:
+                self._boundary(None, line, force=True)
             return
         if not all(_HEX8.match(f) for f in fields):
             bad = next(f for f in fields if not _HEX8.match(f))
@@ -580,20 +583,21 @@ class CaptureParser:
         )
 
     # -- frames --------------------------------------------------------------------------
-    def _boundary(self, trigger: str | None, line: int, site: bool = False) -> None:
-        """A breakpoint hit (or the end): finish the open frame, start the next."""
+    def _boundary(self, trigger: str | None, line: int, site: bool = False, force: bool = False) -> None:
+        """A breakpoint hit (or the end): finish the open frame, start the next. An empty
+        frame is not finished (a hit with no dump) unless `force`."""
         frame = self._frame
-        if frame.empty:
+        if frame.empty and not force:
             if site and frame.trigger:
                 trigger = f"{trigger} ({frame.trigger})"
-            self._frame = _FrameBuilder(line=line, trigger=trigger or frame.trigger)
+            self._frame = _FrameBuilder(line=line, trigger=trigger or frame.trigger, site=site or frame.site)
         else:
             cells = [self._finish_cell(c) for c in frame.cells.values()]
             self._out.append((frame, self.frames_emitted, [c for c in cells if c is not None]))
             self.frames_emitted += 1
             if len(self._out) >= MAX_BATCH:
                 self._decoded += self._decode_ready()
-            self._frame = _FrameBuilder(line=line, trigger=trigger)
+            self._frame = _FrameBuilder(line=line, trigger=trigger, site=site)
         if self._dt is not None and self._dt.started:
             self._dt = None
 
