@@ -623,29 +623,27 @@ _WORLD_SCALARS = layouts.scalar_at("LightParms")
 def _report_nonfinite(img: MemoryImage, slots: dict[str, np.ndarray], report) -> None:
     """Every NaN or infinity captured in a float field that belongs to the frame's state,
     on the line that carried it (a value dumped twice is reported twice)."""
-    decoded = np.zeros(WORDS, bool)
-    decoded[:_STATIC0] = True  # the header
-    for list_name, count_word, first, _ in _LISTS:
-        decoded[count_word] = True
-        for slot in slots.get(list_name, np.zeros(0, np.int64)).tolist():
-            decoded[first + slot * _LIGHT_WORDS : first + (slot + 1) * _LIGHT_WORDS] = True
+    decoded = _decoded_words(slots)
     for index, line, text in img.nonfinite:
         if not decoded[index]:
             continue  # a slot past the client's count: stale memory, not a light
-        address = layouts.WORLD_LIGHTS_ADDRESS + 4 * index
-        where = layouts.light_slot(address)
         value = float(img.printed[index]) if img.state[index] != EXACT else float(
             img.bits[index : index + 1].view(np.float32)[0]
         )
-        if where is None:
-            ref, label = None, ".".join(_WORLD_SCALARS[4 * index][0])
-        else:
-            list_name, slot, offset = where
-            ref = LightRef.model_construct(list=list_name, index=slot)
-            label = f"{list_name} light {slot} " + ".".join(_RL[offset][0])
+        ref, label = _word_label(index)
         kind = "NaN" if text and _looks_nan(text) else _spell(value)
         message = f"{label} is {kind} ({cut(text, 40)})"
         report(_diag(line or None, "error", "non-finite", message, ref))
+
+
+def _word_label(index: int) -> tuple[LightRef | None, str]:
+    """The light a word of world_lights belongs to, and how a message names the word."""
+    where = layouts.light_slot(layouts.WORLD_LIGHTS_ADDRESS + 4 * index)
+    if where is None:
+        return None, ".".join(_WORLD_SCALARS.get(4 * index, ((f"+0x{4 * index:x}",), ""))[0])
+    list_name, slot, offset = where
+    ref = LightRef.model_construct(list=list_name, index=slot)
+    return ref, f"{list_name} light {slot} " + ".".join(_RL.get(offset, ((f"+0x{offset:x}",), ""))[0])
 
 
 def _decoded_words(slots: dict[str, np.ndarray]) -> np.ndarray:
@@ -669,13 +667,7 @@ def _report_overridden(img: MemoryImage, slots: dict[str, np.ndarray], report) -
         if not decoded[index] or index in said or img.state[index] not in (EXACT, PRINTED, FLOAT_TEXT):
             continue
         said.add(index)
-        where = layouts.light_slot(layouts.WORLD_LIGHTS_ADDRESS + 4 * index)
-        if where is None:
-            ref, label = None, ".".join(_WORLD_SCALARS.get(4 * index, (("?",), ""))[0])
-        else:
-            list_name, slot, offset = where
-            ref = LightRef.model_construct(list=list_name, index=slot)
-            label = f"{list_name} light {slot} " + ".".join(_RL.get(offset, (("+0x%x" % offset,), ""))[0])
+        ref, label = _word_label(index)
         what = f"printed {excerpt(text)}, not a number" if text else "was in a damaged row or record"
         message = (f"{label}: this line's dump {what}; a later dump of the same word (line"
                    f" {int(img.line[index])}) gave the value used")
