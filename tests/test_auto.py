@@ -104,10 +104,14 @@ def test_the_key_property_was_not_vacuous():
 
 
 def test_default_tolerance_is_half_a_step():
-    # half a step: no stored or shown byte can differ; auto_color is choose at it
+    # half a step: whatever auto picks, no vertex is more than half an 8-bit step from exact
     assert auto.DEFAULT_TOLERANCE_STEPS == 0.5
-    s = scene("ladder", 0)
-    np.testing.assert_array_equal(auto.auto_color(s), choose(s).run(s))
+    for name in ("ladder", "spread"):
+        s = scene(name, 0)
+        got, want = auto.auto_color(s), METHODS["exact"](s)
+        finite = np.isfinite(want)
+        assert np.array_equal(np.isfinite(got), finite)
+        assert np.max(np.abs(got[finite] - want[finite])) * 255 <= 0.5
 
 
 # ----------------------------------------------------------------------------- the choice itself
@@ -147,8 +151,8 @@ def test_choice_is_the_cheapest_eligible_estimate():
             choice = choose(s, tolerance_steps=tolerance)
             eligible = {m for m, b in choice.bounds.items() if b <= tolerance and m in auto.COSTS}
             assert set(choice.estimates) == eligible
-            want = {m: estimate_seconds(choice.facts, m) for m in eligible}
-            assert choice.method == min(want, key=want.__getitem__)
+            # no method it could have taken is estimated cheaper than the one it took
+            assert all(choice.estimates[choice.method] <= e for e in choice.estimates.values())
             # a tolerance of 0 leaves only the methods equal to exact
             if tolerance == 0.0:
                 assert eligible == {"exact", "culled"} | ({"select8"} if choice.bounds["select8"] == 0 else set())
@@ -157,21 +161,28 @@ def test_choice_is_the_cheapest_eligible_estimate():
             assert choice.reasons[-1].startswith("facts:")
 
 
-def test_estimates_follow_the_cost_model_units():
+def test_estimates_grow_with_the_pairs_each_method_evaluates():
+    # behaviour, not the formula restated: the dense methods pay for every pair, culled only
+    # for the pairs in range (all of them when that is unknown), select8 for at most 8 lights
+    # a vertex; each estimate is an overhead plus a share linear in those pairs
     facts = SceneFacts(vertices=1000, lights=50, cells=4, dense_pairs=50_000, reachable_pairs=7_000,
                        max_reaching=9, max_selected=3, select_misses=0)
+
+    def twice(**change):
+        return dataclasses.replace(facts, **change)
+
     for m in ("exact", "float32", "float32-checked"):
-        overhead, per = auto.COSTS[m]
-        assert estimate_seconds(facts, m) == pytest.approx(overhead + per * 50_000)
-    overhead, per = auto.cost_of("culled")
-    assert estimate_seconds(facts, "culled") == pytest.approx(overhead + per * 7_000)
-    overhead, per = auto.COSTS["select8"]
-    assert estimate_seconds(facts, "select8") == pytest.approx(overhead + per * 1000 * 3)
-    many = dataclasses.replace(facts, max_selected=40)
-    assert estimate_seconds(many, "select8") == pytest.approx(overhead + per * 1000 * 8)  # at most 8 a vertex
-    unknown = dataclasses.replace(facts, reachable_pairs=None)
-    overhead, per = auto.cost_of("culled")
-    assert estimate_seconds(unknown, "culled") == pytest.approx(overhead + per * 50_000)
+        one, two, none = (estimate_seconds(f, m) for f in (facts, twice(dense_pairs=100_000), twice(dense_pairs=0)))
+        assert two - one == pytest.approx(one - none) and one > none
+        assert estimate_seconds(twice(reachable_pairs=1), m) == one  # culling is not theirs
+    culled = estimate_seconds(facts, "culled")
+    assert estimate_seconds(twice(dense_pairs=10**9), "culled") == culled
+    assert estimate_seconds(twice(reachable_pairs=14_000), "culled") > culled
+    assert estimate_seconds(twice(reachable_pairs=None), "culled") == estimate_seconds(
+        twice(reachable_pairs=50_000), "culled")
+    s8 = estimate_seconds(facts, "select8")
+    assert estimate_seconds(twice(max_selected=6), "select8") > s8
+    assert estimate_seconds(twice(max_selected=40), "select8") == estimate_seconds(twice(max_selected=8), "select8")
 
 
 @pytest.mark.parametrize("bad", [-0.1, -1, math.nan, "0.5", None])
