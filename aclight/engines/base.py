@@ -681,8 +681,3 @@ def vertex_diagnostics(
         undefined=np.isnan(color).any(axis=1),
     )
 
-
-def freeze(*arrays: Any) -> None:
-    for arr in arrays:
-        if isinstance(arr, np.ndarray):
-            arr.setflags(write=False)
