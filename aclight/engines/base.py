@@ -17,7 +17,7 @@ Section numbers (§n) refer to ``docs/lighting-models.md``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
