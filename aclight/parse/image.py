@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import layouts
 from .text import cut, excerpt
-from .values import RANGE_NOTES, int_from_float_text
+from .values import RANGE_NOTES, int_from_float_text, spell_nonfinite
 from ..classify import path_for
 from ..schemas import LIGHT_TYPES, D3DLight, Diagnostic, Light, LightRef, build
 
@@ -631,7 +631,7 @@ def _report_nonfinite(img: MemoryImage, slots: dict[str, np.ndarray], report) ->
             img.bits[index : index + 1].view(np.float32)[0]
         )
         ref, label = _word_label(index)
-        kind = "NaN" if text and _looks_nan(text) else _spell(value)
+        kind = "NaN" if text and _looks_nan(text) else spell_nonfinite(value)
         message = f"{label} is {kind} ({cut(text, 40)})"
         report(_diag(line or None, "error", "non-finite", message, ref))
 
@@ -843,11 +843,6 @@ def _d3d(dv: dict) -> dict:
         "phi": dv["light.Phi"],
     }
 
-
-def _spell(v: float) -> str:
-    if math.isnan(v):
-        return "NaN"
-    return "Infinity" if v > 0 else "-Infinity"
 
 
 def _diag(line, severity, code, message, ref) -> Diagnostic:

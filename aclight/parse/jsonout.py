@@ -20,6 +20,7 @@ import numpy as np
 
 from .image import LightColumns, light_records
 from .stream import FrameData
+from .values import spell_nonfinite
 
 _DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode
 _LIST_ORDER = {"static": 0, "dynamic": 1}
@@ -87,18 +88,7 @@ class JsonWriter:
 
     # -- one frame -------------------------------------------------------------------------
     def frame_json(self, frame: FrameData, lights: list[str]) -> str:
-        w = frame.world
-        head = {
-            "index": frame.index,
-            "line": frame.line,
-            "trigger": frame.trigger,
-            "ambient_color": w.ambient_color if w else None,
-            "sunlight_color": w.sunlight_color if w else None,
-            "sunlight": w.sunlight if w else None,
-            "sunlight_valid": w.sunlight_valid if w else None,
-            "num_static_lights": w.num_static_lights if w else None,
-            "num_dynamic_lights": w.num_dynamic_lights if w else None,
-        }
+        head = frame.header()
         cells = ",".join(c.model_dump_json() for c in frame.cells)
         slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
         return (
@@ -195,19 +185,14 @@ def _finite(record: dict) -> dict:
     out = {}
     for k, v in record.items():
         if isinstance(v, float) and not math.isfinite(v):
-            v = _spell(v)
+            v = spell_nonfinite(v)
         elif isinstance(v, tuple):
-            v = tuple(_spell(x) if isinstance(x, float) and not math.isfinite(x) else x for x in v)
+            v = tuple(spell_nonfinite(x) if isinstance(x, float) and not math.isfinite(x) else x for x in v)
         elif isinstance(v, dict):
             v = _finite(v)
         out[k] = v
     return out
 
-
-def _spell(v: float) -> str:
-    if math.isnan(v):
-        return "NaN"
-    return "Infinity" if v > 0 else "-Infinity"
 
 
 __all__ = ["JsonWriter"]

@@ -75,23 +75,23 @@ class FrameData:
     def light_count(self) -> int:
         return self.world.light_count if self.world else 0
 
-    def model(self, lights: list) -> Frame:
+    def header(self) -> dict:
+        """The frame's fields before its lights, in the model's order."""
         w = self.world
-        return build(
-            Frame,
-            index=self.index,
-            line=self.line,
-            trigger=self.trigger,
-            ambient_color=w.ambient_color if w else None,
-            sunlight_color=w.sunlight_color if w else None,
-            sunlight=w.sunlight if w else None,
-            sunlight_valid=w.sunlight_valid if w else None,
-            num_static_lights=w.num_static_lights if w else None,
-            num_dynamic_lights=w.num_dynamic_lights if w else None,
-            lights=lights,
-            cells=self.cells,
-            hardware_slots=self.hardware_slots,
-        )
+        return {
+            "index": self.index,
+            "line": self.line,
+            "trigger": self.trigger,
+            "ambient_color": w.ambient_color if w else None,
+            "sunlight_color": w.sunlight_color if w else None,
+            "sunlight": w.sunlight if w else None,
+            "sunlight_valid": w.sunlight_valid if w else None,
+            "num_static_lights": w.num_static_lights if w else None,
+            "num_dynamic_lights": w.num_dynamic_lights if w else None,
+        }
+
+    def model(self, lights: list) -> Frame:
+        return build(Frame, **self.header(), lights=lights, cells=self.cells, hardware_slots=self.hardware_slots)
 
 
 @dataclass

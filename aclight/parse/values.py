@@ -36,6 +36,14 @@ FLT_MAX = 3.4028234663852886e38
 """The largest finite float32, (2 - 2^-23) * 2^127: the client's floats are float32."""
 
 
+def spell_nonfinite(v: float) -> str:
+    """How the documents and messages spell a float that is not finite (as the schemas'
+    ``ser_json_inf_nan="strings"`` does)."""
+    if math.isnan(v):
+        return "NaN"
+    return "Infinity" if v > 0 else "-Infinity"
+
+
 def parse_float(text: str) -> float | None:
     """A float as `dt`/`df`/`.printf %g` print it, every NaN/Inf spelling included."""
     if _FLOAT.match(text):
