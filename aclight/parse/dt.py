@@ -206,8 +206,6 @@ class DtDump:
         if leaf is None or self.base is None:
             return
         offset, kind = leaf
-        if value is not None and _is_header(value) and kind != "f32" and parse_int(value) is None:
-            pass
         address = self.base + offset
         if not layouts.in_world_lights(address):
             return

@@ -790,7 +790,7 @@ def _display_extent(command: str, kind: str) -> tuple[int, int] | None:
     """(first address, address past the last value) a display command with an `L` count
     asks for (`dd 008673a8 L37`); None when it does not say (or only the process could)."""
     unit = _UNIT.get(kind)
-    args = [a for a in _split_args(command)[1:]]
+    args = _split_args(command)[1:]
     positional, skip = [], False
     for arg in args:
         if skip:
