@@ -54,13 +54,6 @@ _UNSEEN = object()
 _SINGLETON_ADDRESS = {"LightParms": layouts.WORLD_LIGHTS_ADDRESS}
 
 
-def _is_header(value: str | None) -> bool:
-    """A struct or array member line: it names a type, its members follow (or not)."""
-    return value is None or value.startswith("[") or not value[:1].isdigit() and (
-        value[:1] not in "-+.(" and parse_float(value) is None and parse_int(value) is None
-    )
-
-
 @dataclass
 class _Plan:
     """A block shape seen before: its lines' fixed text and where each value goes.
