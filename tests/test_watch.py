@@ -303,3 +303,19 @@ def test_an_idle_short_head_is_decoded_as_the_whole_file_is(tmp_path, name, cut)
     assert capture.encoding == expected.encoding
     assert [f.model_dump_json() for f in capture.frames] == [f.model_dump_json() for f in expected.frames]
     assert capture.diagnostics == expected.diagnostics
+
+
+def test_off_a_terminal_the_last_screen_ends_its_line(tmp_path):
+    # rich's Live writes its last screen once off a terminal, with no line end: the error
+    # printed next ran on from "giving up after 30 s — Ctrl-C stops"
+    import io
+
+    from rich.console import Console
+
+    buf = io.StringIO()
+    console = Console(file=buf, force_terminal=False, width=200)
+    with pytest.raises(InputError):
+        follow(str(tmp_path / "never.log"), WatchScreen(console), interval=0.01, wait=0.2)
+    console.print("aclight: error: next")
+    assert buf.getvalue().splitlines()[-1] == "aclight: error: next"
+    assert buf.getvalue().splitlines()[-2].startswith("giving up after")

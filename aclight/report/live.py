@@ -125,4 +125,8 @@ class WatchScreen:
     def __exit__(self, *exc) -> None:
         if self._live is not None:
             self._live.stop()
+            if not self._live.console.is_terminal:
+                # off a terminal Live writes its last screen once, with no line end: what is
+                # printed next (an error, cdb's words) would run on from it
+                self._live.console.line()
             self._live = None
