@@ -308,8 +308,6 @@ def test_an_idle_short_head_is_decoded_as_the_whole_file_is(tmp_path, name, cut)
 def test_off_a_terminal_the_last_screen_ends_its_line(tmp_path):
     # rich's Live writes its last screen once off a terminal, with no line end: the error
     # printed next ran on from "giving up after 30 s — Ctrl-C stops"
-    import io
-
     from rich.console import Console
 
     buf = io.StringIO()
