@@ -50,6 +50,13 @@ _FIRST_MEMBER["Type"] = "_D3DLIGHT9"
 
 _UNSEEN = object()
 
+_FIXED, _FLOAT, _INT = 0, 1, 2  # a row's kind, as the compiled reader numbers them
+COMPILED_AFTER = 16_000_000
+"""Characters of a capture read by numpy alone; past them the bulk reader's checks run
+compiled (numba), when it imports and ``ACLIGHT_NO_NUMBA`` is not set. Both give the same
+values and states; the threshold only keeps numba's import off small captures."""
+_SCAN: dict = {}
+
 # Where a dump of a struct with no address can only be one thing.
 _SINGLETON_ADDRESS = {"LightParms": layouts.WORLD_LIGHTS_ADDRESS}
 
@@ -79,6 +86,9 @@ class _Plan:
     words: np.ndarray  # relative word (from the struct's base) of each, same order
     last_word: int
     end_stack: tuple[tuple[int, str], ...]
+    kinds: np.ndarray  # each row: FIXED, FLOAT or INT (the compiled reader's view)
+    key_flat: np.ndarray  # every row's fixed text, one after another (uint8) ...
+    key_off: np.ndarray  # ... row r's from key_off[r] to key_off[r + 1]
 
     def ints_fit(self, ints: list[int]) -> bool:
         """Whether every int of many blocks (one block after another) is in its kind's range."""
@@ -275,6 +285,9 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
     if max(len(k) for k in fixed) > MAX_KEY:
         return None
     lengths = np.array([len(k) for k in fixed], np.int64)
+    kinds = np.full(len(keys), _FIXED, np.int8)
+    kinds[float_rows] = _FLOAT
+    kinds[int_rows] = _INT
     words, masks, word_row, word_col = [], [], [], []
     for row, key in enumerate(fixed):
         raw = key.encode("ascii")
@@ -301,6 +314,9 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
         words=np.array(float_words + int_words, dtype=np.int64),
         last_word=max(float_words + int_words),
         end_stack=tuple(stack),
+        kinds=kinds,
+        key_flat=np.frombuffer("".join(fixed).encode("ascii"), np.uint8).copy(),
+        key_off=np.concatenate(([0], np.cumsum(lengths))).astype(np.int64),
     )
 
 
@@ -327,11 +343,15 @@ class BulkReader:
         self._raw = b""
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
+        self._seen = 0
+        self.compiled_blocks = 0
+        """Blocks the compiled reader has checked (the rest took the numpy steps)."""
 
     def begin(self, text: str) -> None:
         """A new chunk: the blocks held from the last one must have been flushed."""
         self._text, self._ascii = text, text.isascii()
         self._buf = self._newlines = None
+        self._seen += len(text)
 
     def defer(
         self, dump: DtDump, block: str, start: int, first_line: int, image, report, lines=None
@@ -404,10 +424,44 @@ class BulkReader:
     def _read(self, held: list[tuple], ks: list[int], values: list) -> None:
         """Read the blocks `ks` (all of one shape) into `values`: each block's numbers in
         the plan's order, left None for a block that fails a check."""
-        buf, nl = self._buf, self._newlines
         plan: _Plan = held[ks[0]][1]
-        n = len(ks)
         starts = np.array([held[k][2] for k in ks], np.int64)
+        scan = _compiled() if self._seen > COMPILED_AFTER else None
+        if scan is not None:
+            ok, floats, int_begin, int_end = self._check_compiled(scan, plan, starts)
+            self.compiled_blocks += len(starts)
+        else:
+            ok, floats, int_begin, int_end = self._check(plan, starts)
+        text = self._text
+        good = np.flatnonzero(ok)
+        if not len(good):
+            return
+        if len(plan.int_rows):
+            # every int text of every good block in one list, then one range check
+            begin = int_begin[good].ravel().tolist()
+            end = int_end[good].ravel().tolist()
+            cache = self._ints
+            ints = [cache[t] if t in cache else self._int(t) for t in [text[a:b] for a, b in zip(begin, end)]]
+            width = len(plan.int_rows)
+            if None in ints or not plan.ints_fit(ints):
+                fits = [None not in ints[i : i + width] and all(
+                    lo <= x <= hi for x, (lo, hi) in zip(ints[i : i + width], plan.int_ranges))
+                    for i in range(0, len(ints), width)]
+                keep = np.array(fits, bool)
+                good, ints = good[keep], [v for v, f in zip(ints, np.repeat(keep, width)) if f]
+            block_values = np.concatenate(
+                [floats[good], np.array(ints, np.float64).reshape(len(good), width)], axis=1
+            )
+        else:
+            block_values = floats[good]
+        for j, b in enumerate(good.tolist()):
+            values[ks[b]] = block_values[j]
+
+    def _check(self, plan: _Plan, starts: np.ndarray):
+        """The checks of blocks of one shape in numpy steps: (ok, floats, int_begin,
+        int_end), the last two each int text's span (after its key, up to its newline)."""
+        buf, nl = self._buf, self._newlines
+        n = len(starts)
         first = np.searchsorted(nl, starts)
         ends = nl[first[:, None] + np.arange(plan.lines)]  # each line's newline
         begins = np.empty_like(ends)
@@ -455,36 +509,53 @@ class BulkReader:
             floats[ok] = parsed.reshape(-1, nf)
             with np.errstate(invalid="ignore"):
                 ok &= (np.abs(floats) <= FLT_MAX).all(axis=1)  # NaN: a text outside the grammar
-        text = self._text
-        good = np.flatnonzero(ok)
-        if not len(good):
-            return
-        if len(plan.int_rows):
-            # every int text of every good block in one list, then one range check
-            begin = (begins[good][:, plan.int_rows] + plan.key_len[plan.int_rows]).ravel().tolist()
-            end = ends[good][:, plan.int_rows].ravel().tolist()
-            cache = self._ints
-            ints = [cache[t] if t in cache else self._int(t) for t in [text[a:b] for a, b in zip(begin, end)]]
-            width = len(plan.int_rows)
-            if None in ints or not plan.ints_fit(ints):
-                fits = [None not in ints[i : i + width] and all(
-                    lo <= x <= hi for x, (lo, hi) in zip(ints[i : i + width], plan.int_ranges))
-                    for i in range(0, len(ints), width)]
-                keep = np.array(fits, bool)
-                good, ints = good[keep], [v for v, f in zip(ints, np.repeat(keep, width)) if f]
-            block_values = np.concatenate(
-                [floats[good], np.array(ints, np.float64).reshape(len(good), width)], axis=1
-            )
-        else:
-            block_values = floats[good]
-        for j, b in enumerate(good.tolist()):
-            values[ks[b]] = block_values[j]
+        int_begin = begins[:, plan.int_rows] + plan.key_len[plan.int_rows]
+        return ok, floats, int_begin, ends[:, plan.int_rows]
+
+    def _check_compiled(self, scan, plan: _Plan, starts: np.ndarray):
+        """The same checks in one compiled pass; a float text with no exact fast path is
+        read by Python's float."""
+        n, nf, ni = len(starts), len(plan.float_rows), len(plan.int_rows)
+        floats = np.zeros((n, nf))
+        slow = np.zeros((n, nf), bool)
+        fbeg, fend = np.zeros((n, nf), np.int64), np.zeros((n, nf), np.int64)
+        int_begin, int_end = np.zeros((n, ni), np.int64), np.zeros((n, ni), np.int64)
+        ok = np.zeros(n, bool)
+        scan(self._buf, starts, plan.kinds, plan.key_flat, plan.key_off,
+             floats, slow, fbeg, fend, int_begin, int_end, ok)
+        slow &= ok[:, None]
+        if slow.any():
+            raw = self._raw
+            for k, j in zip(*np.nonzero(slow)):
+                value = float(raw[fbeg[k, j] : fend[k, j]])
+                floats[k, j] = value
+                if not abs(value) <= FLT_MAX:
+                    ok[k] = False
+        return ok, floats, int_begin, int_end
 
     def _int(self, text: str) -> int | None:
         value = parse_int(text)
         if len(self._ints) < 4096:  # a capture has a few dozen distinct int texts
             self._ints[text] = value
         return value
+
+
+def _compiled():
+    """The compiled block reader, or None (numba missing, or ACLIGHT_NO_NUMBA set)."""
+    if "scan" not in _SCAN:
+        from .. import kernels
+
+        scan = None
+        if kernels.enabled():
+            try:
+                kernels.use_cache_dir()
+                from . import _scan_numba
+
+                scan = _scan_numba.read_blocks
+            except ImportError:
+                scan = None
+        _SCAN["scan"] = scan
+    return _SCAN["scan"]
 
 
 def _grammar_float(text: bytes) -> float:
