@@ -203,3 +203,36 @@ def test_a_long_line_of_non_hex_bytes_cannot_pass_for_a_record(monkeypatch):
     one = read_records(text, monkeypatch, True)
     assert one == read_records(text, monkeypatch, False)
     assert "not-a-number" in one or "bad-record" in one
+
+
+# -- the chunk cut into pieces: numpy steps against the pattern -----------------------
+
+from aclight.parse.dt import BulkReader  # noqa: E402
+
+PIECE_LINES = ["   +0x000 x : 1", "\t+0x004 y : 2", "+0x008 z : 3", "ACL1 mem 008672a0 00000000",
+               "ACL1 begin DrawEnvCell", "ACL1 end DrawEnvCell", "ACL1 begin", "ACL1 beginX y",
+               "ACL1 endx", "ACL1 mem", "ACL1  mem 1", "0:000> dt acclient!RenderLight 008673a8",
+               "", " ", "\r", "quit:", "Breakpoint 0 hit", "ACL1 me", "AC", "x\ry", " \r ", "ACL1 end "]
+
+
+def pattern_pieces(text: str) -> list[tuple[int, int, int, int]]:
+    out = []
+    for m in stream_module._PIECE.finditer(text):
+        kind = 1 if m.group(1) is not None else 2 if m.group(2) is not None else 0
+        out.append((kind, m.start(), m.end(), m.group(0).count("\n")))
+    return out
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.sampled_from(PIECE_LINES) | st.text(alphabet="AC1L memgindx+ \t\r0:", max_size=12),
+                max_size=30),
+       st.sampled_from(["\n", "\r\n"]))
+def test_pieces_cut_in_numpy_steps_are_the_patterns_pieces(lines, end):
+    text = "".join(line + end for line in lines)
+    reader = BulkReader()
+    reader.begin(text)
+    got = reader.pieces()
+    if not text:
+        assert got is None
+        return
+    assert list(zip(*got)) == pattern_pieces(text)

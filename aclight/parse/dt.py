@@ -56,6 +56,8 @@ COMPILED_AFTER = 16_000_000
 compiled (numba), when it imports and ``ACLIGHT_NO_NUMBA`` is not set. Both give the same
 values and states; the threshold only keeps numba's import off small captures."""
 _SCAN: dict = {}
+# a line's first 8 bytes, little-endian, for the records a piece may start with
+_ACL1_MEM, _ACL1_END, _ACL1_BEG = (int.from_bytes(t, "little") for t in (b"ACL1 mem", b"ACL1 end", b"ACL1 beg"))
 
 # Where a dump of a struct with no address can only be one thing.
 _SINGLETON_ADDRESS = {"LightParms": layouts.WORLD_LIGHTS_ADDRESS}
@@ -353,6 +355,42 @@ class BulkReader:
         self._buf = self._newlines = None
         self._seen += len(text)
 
+    def _prepare(self) -> None:
+        # zeros past the end: a key read past a short last line meets bytes no key has
+        raw = self._raw = self._text.encode("ascii") + bytes(_PAD)
+        self._buf = np.frombuffer(raw, np.uint8)
+        self._newlines = np.flatnonzero(self._buf == 10)
+        # the 8 bytes from every offset, as one little-endian word: keys compare 8 at once
+        self._words = np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))
+
+    def pieces(self) -> tuple[list, list, list, list] | None:
+        """The chunk cut as ``stream._PIECE`` cuts it, in numpy steps: (kind, start, end,
+        lines) of each run of member lines (kind 1), of `ACL1 mem|begin|end ` records (2)
+        and of each other line (0), ends past the newline. None for a chunk that is not
+        ASCII (its characters are not its bytes) or when the bulk path is off."""
+        if not (self._ascii and self.enabled) or not self._text:
+            return None
+        self._prepare()
+        buf, nl, words = self._buf, self._newlines, self._words
+        nl = nl[: np.searchsorted(nl, len(self._text))]  # the padding holds no newline anyway
+        starts = np.empty_like(nl)
+        starts[0] = 0
+        starts[1:] = nl[:-1] + 1
+        first = buf[starts]
+        kind = ((first == 32) | (first == 9) | (first == 43)).astype(np.int8)
+        head = words[starts]  # 8 bytes from the line start (zeros past the end)
+        after = buf[starts + 8]
+        record = (((head == _ACL1_MEM) | (head == _ACL1_END)) & (after == 32)) | (
+            (head == _ACL1_BEG) & (buf[starts + 8] == 105) & (buf[starts + 9] == 110)
+            & (buf[starts + 10] == 32))
+        kind[record] = 2
+        cut = np.ones(len(kind), bool)
+        cut[1:] = (kind[1:] != kind[:-1]) | (kind[1:] == 0)
+        at = np.flatnonzero(cut)
+        lines = np.diff(np.append(at, len(kind)))
+        ends = nl[at + lines - 1] + 1
+        return kind[at].tolist(), starts[at].tolist(), ends.tolist(), lines.tolist()
+
     def defer(
         self, dump: DtDump, block: str, start: int, first_line: int, image, report, lines=None
     ) -> bool:
@@ -399,12 +437,7 @@ class BulkReader:
             return
         held, self._held = self._held, []
         if self._buf is None:
-            # zeros past the end: a key read past a short last line meets bytes no key has
-            raw = self._raw = self._text.encode("ascii") + bytes(_PAD)
-            self._buf = np.frombuffer(raw, np.uint8)
-            self._newlines = np.flatnonzero(self._buf == 10)
-            # the 8 bytes from every offset, as one little-endian word: keys compare 8 at once
-            self._words = np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))
+            self._prepare()
         groups: dict[int, list[int]] = {}
         for k, entry in enumerate(held):
             groups.setdefault(id(entry[1]), []).append(k)

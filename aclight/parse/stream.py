@@ -201,6 +201,10 @@ class CaptureParser:
             text = text[: text.rfind("\n") + 1]  # once, not retried at each character
         line = self.lines
         self._bulk.begin(text)
+        pieces = self._bulk.pieces()
+        if pieces is not None:
+            self._feed_pieces(text, *pieces)
+            return
         for m in _PIECE.finditer(text):
             block = m.group(1)
             if block is not None:
@@ -217,6 +221,26 @@ class CaptureParser:
                 line += 1
                 self.lines = line
                 self._line(m.group(3)[:-1].removesuffix("\r"), line)
+        self._bulk.flush()
+        self.lines = line
+
+    def _feed_pieces(self, text: str, kinds: list, starts: list, ends: list, counts: list) -> None:
+        """`_feed`'s loop over pieces cut in numpy steps (the same pieces `_PIECE` finds)."""
+        line = self.lines
+        for kind, start, end, lines in zip(kinds, starts, ends, counts):
+            if kind == 1:
+                if self._dt is None:
+                    self._dt = self._dump_from_queue(line + 1)
+                self._dt = self._dt.feed_block(
+                    text[start:end], line + 1, self._frame.image, self.report, self._bulk, start, lines
+                )
+                line += lines
+            elif kind == 2:
+                line = self._records(text[start:end], line)
+            else:
+                line += 1
+                self.lines = line
+                self._line(text[start : end - 1].removesuffix("\r"), line)
         self._bulk.flush()
         self.lines = line
 
