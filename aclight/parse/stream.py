@@ -296,39 +296,25 @@ class CaptureParser:
 
     # -- one line that is not a dt member ------------------------------------------------
     def _line(self, text: str, line: int) -> None:
-        if text.startswith("ACL1"):
+        kind, a, b = _classify(text)
+        if kind is _COMMAND:
+            self._command(a, line)
+        elif kind is _ROW_LINE:
+            self._row(a, b, line)
+        elif kind is _RECORD:
             self._record(text, line)
-            return
-        if text.startswith("aclight-warning"):  # a script telling the user what it cut short
-            self._say(line, "warning", "script-warning", cut(text.removeprefix("aclight-warning").strip(), 80))
-            return
-        m = _ROW.match(text)
-        if m:
-            self._row(m.group(1), m.group(2), line)
-            return
-        m = _PROMPT.match(text)
-        if m:
-            self._command(m.group(1) or "", line)
-            return
-        m = _BREAK.match(text)
-        if m:
-            self._boundary(m.group(1) or m.group(2), line)
-            return
-        if text.startswith("["):
-            m = _ELEMENT.match(text)
-            if m:
-                self._element(m.group(1), line)
-                return
-        if text.startswith(("Local var", "Global var")):
-            m = _LOCAL.match(text)
-            if m:
-                self._local(m.group(1), m.group(2), line)
-                return
-        if text.startswith("quit:"):
+        elif kind is _BOUNDARY:
+            self._boundary(a, line)
+        elif kind is _SCRIPT_WARNING:
+            self._say(line, "warning", "script-warning", a)
+        elif kind is _ELEMENT_LINE:
+            self._element(a, line)
+        elif kind is _LOCAL_LINE:
+            self._local(a, b, line)
+        elif kind is _QUIT:
             self._boundary(None, line)
             self.ended = True
-            return
-        if _CONTROL.search(text):
+        elif kind is _BINARY:
             self._binary_lines += 1
             if self._binary_lines <= MAX_BINARY_REPORTS:
                 self._say(line, "warning", "binary", "binary data, not cdb text: ignored")
@@ -783,6 +769,43 @@ def _guess_row(tokens: list[str]) -> str:
         return "qword"
     hexes = sum(1 for t in tokens if _HEX8.match(t) or set(t) == {"?"})
     return "dword" if hexes * 2 > len(tokens) else "float"
+
+
+(_NOISE, _COMMAND, _ROW_LINE, _RECORD, _BOUNDARY, _SCRIPT_WARNING, _ELEMENT_LINE, _LOCAL_LINE,
+ _QUIT, _BINARY) = ("noise", "command", "row", "record", "boundary", "script-warning", "element",
+                    "local", "quit", "binary")
+
+
+@lru_cache(maxsize=4096)
+def _classify(text: str) -> tuple[str, str | None, str | None]:
+    """(kind, and up to two parts) of a line that is not a dt member, by its own shape
+    alone; a log repeats the same prompts and noise hit after hit, so the answer is cached."""
+    if text.startswith("ACL1"):
+        return _RECORD, None, None
+    if text.startswith("aclight-warning"):  # a script telling the user what it cut short
+        return _SCRIPT_WARNING, cut(text.removeprefix("aclight-warning").strip(), 80), None
+    m = _ROW.match(text)
+    if m:
+        return _ROW_LINE, m.group(1), m.group(2)
+    m = _PROMPT.match(text)
+    if m:
+        return _COMMAND, m.group(1) or "", None
+    m = _BREAK.match(text)
+    if m:
+        return _BOUNDARY, m.group(1) or m.group(2), None
+    if text.startswith("["):
+        m = _ELEMENT.match(text)
+        if m:
+            return _ELEMENT_LINE, m.group(1), None
+    if text.startswith(("Local var", "Global var")):
+        m = _LOCAL.match(text)
+        if m:
+            return _LOCAL_LINE, m.group(1), m.group(2)
+    if text.startswith("quit:"):
+        return _QUIT, None, None
+    if _CONTROL.search(text):
+        return _BINARY, None, None
+    return _NOISE, None, None
 
 
 @lru_cache(maxsize=4096)
