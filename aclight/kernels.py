@@ -28,14 +28,9 @@ from aclight.engines import model as mo
 _STATE: dict = {}
 
 
-def enabled() -> bool:
-    """False when ``ACLIGHT_NO_NUMBA`` is set: every compiled step then takes its numpy path."""
-    return os.environ.get("ACLIGHT_NO_NUMBA", "") in ("", "0")
-
-
 def available() -> bool:
     """True when numba imports and ``ACLIGHT_NO_NUMBA`` is not set."""
-    if not enabled():
+    if os.environ.get("ACLIGHT_NO_NUMBA", "") not in ("", "0"):
         return False
     if "ok" not in _STATE:
         try:
@@ -67,19 +62,14 @@ def cache_dir() -> str:
     return str(Path(base) / "aclight" / f"numba-{digest.hexdigest()[:16]}")
 
 
-def use_cache_dir() -> None:
-    """Point numba's cache at :func:`cache_dir` unless the user chose one."""
-    if "NUMBA_CACHE_DIR" not in os.environ:
-        os.environ["NUMBA_CACHE_DIR"] = cache_dir()
-        if "numba" in sys.modules:  # imported before us: its config has read the variable already
-            sys.modules["numba"].config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
-
-
 def _compile():
     if "kernel" in _STATE:
         return _STATE["kernel"]
     started = time.perf_counter()
-    use_cache_dir()
+    if "NUMBA_CACHE_DIR" not in os.environ:
+        os.environ["NUMBA_CACHE_DIR"] = cache_dir()
+        if "numba" in sys.modules:  # imported before us: its config has read the variable already
+            sys.modules["numba"].config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
     from aclight import _kernel_numba
 
     _STATE["kernel"] = _kernel_numba.kernel

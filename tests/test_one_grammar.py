@@ -8,7 +8,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aclight.parse import FrameStream, capture_of
-from aclight.parse import dt as dt_module
 
 BASE = (FIXTURES / "dt-renderlight-r2.log").read_text(encoding="utf-8")
 
@@ -19,6 +18,14 @@ FLOATS = ["100", "0.588", "-4.31602e+008", "6.36908e-022", "1e5", ".5", "5.", "+
           "????????", "\u0663\u0661\u0662", "\uff11\uff10", "0x42c80000", "1,5", "[/b]"]
 INTS = ["0n38", "0n-1", "0x1f", "0", "0xa9b40105", "1 ( D3DLIGHT_POINT )", "0n99999999999",
         "0x1ffffffff", "-1", "true", "0y101", "0n", "0x", "1_0", "?", "(null)", ""]
+# decimal texts at the edges of exact decimal reading (2^53, 10^22, digits past 19, far
+# exponents), zeros in every spelling, and float32's largest and smallest values
+EDGE_FLOATS = ["9007199254740993", "9007199254740992", "9007199254740991e3", "123456789e22",
+               "1e22", "1e23", "12345e30", "1e-22", "1e-23", "4.9e-324", "1.17549e-038",
+               "1.40130e-045", "3.40282e+038", "3.40283e+038", "0.000588", "00000.5e0001",
+               "1234567890123456789012", "0.1234567890123456789012", "-0.0", "+0e-999",
+               "5e-400", "1e-45", "7e37", "340282346638528859811704183484516925440"]
+
 LINES = {  # a field of the first light's dump and the kind of token it takes
     "      +0x05c intensity        : ": FLOATS,
     "      +0x060 falloff          : ": FLOATS,
@@ -30,19 +37,9 @@ LINES = {  # a field of the first light's dump and the kind of token it takes
 ALPHABET = "0123456789.+-eE #INDQAFnaif()x ?_\t\u0663"
 
 
-def read(text: str, bulk: bool, compiled: bool = False) -> str:
-    """The capture of `text`: careful (bulk=False), bulk in numpy steps, or bulk compiled."""
-    saved = dt_module.COMPILED_AFTER
-    dt_module.COMPILED_AFTER = -1 if compiled else 10**15
-    try:
-        fs = FrameStream(io.BytesIO(text.encode("utf-8")), "<t>", bulk=bulk)
-        return capture_of(fs, list(fs)).model_dump_json()
-    finally:
-        dt_module.COMPILED_AFTER = saved
-
-
-def compiled_reader() -> bool:
-    return dt_module._compiled() is not None
+def read(text: str, bulk: bool) -> str:
+    fs = FrameStream(io.BytesIO(text.encode("utf-8")), "<t>", bulk=bulk)
+    return capture_of(fs, list(fs)).model_dump_json()
 
 
 def with_token(key: str, token: str) -> str:
@@ -51,34 +48,19 @@ def with_token(key: str, token: str) -> str:
     return BASE[:start] + key + token + BASE[end:]
 
 
-def test_every_listed_token_reads_alike_on_every_path():
+def test_every_listed_token_reads_alike_on_both_paths():
     assert read(BASE, True) == read(BASE, False)
     for key, tokens in LINES.items():
-        for token in tokens + FLOATS + INTS:
+        for token in tokens + FLOATS + INTS + EDGE_FLOATS:
             text = with_token(key, token)
-            careful = read(text, False)
-            assert read(text, True) == careful, (key, token)
-            if compiled_reader():
-                assert read(text, True, compiled=True) == careful, (key, token)
+            assert read(text, True) == read(text, False), (key, token)
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(sorted(LINES)), st.text(alphabet=ALPHABET, max_size=14))
-def test_any_token_reads_alike_on_every_path(key, token):
+def test_any_token_reads_alike_on_both_paths(key, token):
     text = with_token(key, token)
-    careful = read(text, False)
-    assert read(text, True) == careful
-    if compiled_reader():
-        assert read(text, True, compiled=True) == careful
-
-
-# decimal texts at the edges of the compiled reader's exact fast path: 2^53, 10^22, digits
-# past 19, exponents beyond it, and float32's largest and smallest values
-EDGE_FLOATS = ["9007199254740993", "9007199254740992", "9007199254740991e3", "123456789e22",
-               "1e22", "1e23", "12345e30", "1e-22", "1e-23", "4.9e-324", "1.17549e-038",
-               "1.40130e-045", "3.40282e+038", "3.40283e+038", "0.000588", "00000.5e0001",
-               "1234567890123456789012", "0.1234567890123456789012", "-0.0", "+0e-999",
-               "5e-400", "1e-45", "7e37", "340282346638528859811704183484516925440"]
+    assert read(text, True) == read(text, False)
 
 
 FLOAT_TEXTS = st.sampled_from(EDGE_FLOATS) | st.builds(
@@ -90,65 +72,31 @@ FLOAT_TEXTS = st.sampled_from(EDGE_FLOATS) | st.builds(
 
 @settings(max_examples=300, deadline=None)
 @given(FLOAT_TEXTS)
-def test_float_texts_at_the_fast_path_edges_read_alike(token):
-    if not compiled_reader():
-        return
+def test_float_texts_in_every_printf_form_read_alike(token):
     text = with_token("      +0x05c intensity        : ", token)
-    assert read(text, True, compiled=True) == read(text, False)
-
-
-def test_the_compiled_reader_reads_each_float_as_float_does():
-    # the kernel alone: a text in the grammar is read to float()'s bits or left to float(),
-    # any other text is refused
-    if not compiled_reader():
-        return
-    import re
-
-    import numpy as np
-
-    from aclight.parse import _scan_numba
-    from aclight.parse.values import FLOAT_GRAMMAR
-
-    read_to, left = 0, 0
-    for token in EDGE_FLOATS + FLOATS:
-        raw = np.frombuffer(token.encode("utf-8"), np.uint8)
-        status, value = _scan_numba._float(raw, 0, len(raw), _scan_numba._POW10)
-        in_grammar = re.fullmatch(FLOAT_GRAMMAR, token) is not None
-        assert (status != 1) == in_grammar, token
-        if status == 0:
-            assert np.float64(value).tobytes() == np.float64(float(token)).tobytes(), token
-            read_to += 1
-        left += status == 2
-    assert read_to >= 20 and left >= 5  # both outcomes are exercised
+    assert read(text, True) == read(text, False)
 
 
 SAVED = sorted((FIXTURES.parent).rglob("*.log")) + sorted((FIXTURES.parents[1] / "tests" / "fuzz_cases").glob("*.log"))
 
 
-def read_file(path, compiled: bool) -> tuple[str, int]:
-    saved = dt_module.COMPILED_AFTER
-    dt_module.COMPILED_AFTER = -1 if compiled else 10**15
-    try:
-        with path.open("rb") as handle:
-            fs = FrameStream(handle, str(path))
-            text = capture_of(fs, list(fs)).model_dump_json()
-        return text, fs.parser._bulk.compiled_blocks
-    finally:
-        dt_module.COMPILED_AFTER = saved
+def read_file(path, bulk: bool) -> tuple[str, int]:
+    with path.open("rb") as handle:
+        fs = FrameStream(handle, str(path), bulk=bulk)
+        text = capture_of(fs, list(fs)).model_dump_json()
+    return text, len(fs.parser._bulk.shapes)
 
 
-def test_every_saved_capture_reads_alike_compiled_and_in_numpy_steps():
-    if not compiled_reader():
-        return
+def test_every_saved_capture_reads_alike_in_bulk_and_line_by_line():
     assert len(SAVED) > 30
-    compiled_somewhere = 0
+    learnt = 0
     for path in SAVED:
-        numpy_text, none = read_file(path, compiled=False)
-        compiled_text, blocks = read_file(path, compiled=True)
+        careful, none = read_file(path, bulk=False)
+        bulk, shapes = read_file(path, bulk=True)
         assert none == 0
-        assert compiled_text == numpy_text, path.name
-        compiled_somewhere += blocks
-    assert compiled_somewhere > 100  # the switch must matter
+        assert bulk == careful, path.name
+        learnt += shapes
+    assert learnt > 10  # the bulk path ran
 
 
 # -- ACL1 mem records: the one-step decoder against the record-by-record reader ----------

@@ -50,12 +50,6 @@ _FIRST_MEMBER["Type"] = "_D3DLIGHT9"
 
 _UNSEEN = object()
 
-_FIXED, _FLOAT, _INT = 0, 1, 2  # a row's kind, as the compiled reader numbers them
-COMPILED_AFTER = 16_000_000
-"""Characters of a capture read by numpy alone; past them the bulk reader's checks run
-compiled (numba), when it imports and ``ACLIGHT_NO_NUMBA`` is not set. Both give the same
-values and states; the threshold only keeps numba's import off small captures."""
-_SCAN: dict = {}
 # a line's first 8 bytes, little-endian, for the records a piece may start with
 _ACL1_MEM, _ACL1_END, _ACL1_BEG = (int.from_bytes(t, "little") for t in (b"ACL1 mem", b"ACL1 end", b"ACL1 beg"))
 
@@ -87,10 +81,8 @@ class _Plan:
     rows: np.ndarray  # every value row: the floats, then the ints
     words: np.ndarray  # relative word (from the struct's base) of each, same order
     last_word: int
+    distinct_words: bool  # no two rows name the same word (no union member read twice)
     end_stack: tuple[tuple[int, str], ...]
-    kinds: np.ndarray  # each row: FIXED, FLOAT or INT (the compiled reader's view)
-    key_flat: np.ndarray  # every row's fixed text, one after another (uint8) ...
-    key_off: np.ndarray  # ... row r's from key_off[r] to key_off[r + 1]
 
     def ints_fit(self, ints: list[int]) -> bool:
         """Whether every int of many blocks (one block after another) is in its kind's range."""
@@ -287,9 +279,6 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
     if max(len(k) for k in fixed) > MAX_KEY:
         return None
     lengths = np.array([len(k) for k in fixed], np.int64)
-    kinds = np.full(len(keys), _FIXED, np.int8)
-    kinds[float_rows] = _FLOAT
-    kinds[int_rows] = _INT
     words, masks, word_row, word_col = [], [], [], []
     for row, key in enumerate(fixed):
         raw = key.encode("ascii")
@@ -315,10 +304,8 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
         rows=np.array(float_rows + int_rows, dtype=np.int64),
         words=np.array(float_words + int_words, dtype=np.int64),
         last_word=max(float_words + int_words),
+        distinct_words=len(set(float_words + int_words)) == len(float_words + int_words),
         end_stack=tuple(stack),
-        kinds=kinds,
-        key_flat=np.frombuffer("".join(fixed).encode("ascii"), np.uint8).copy(),
-        key_off=np.concatenate(([0], np.cumsum(lengths))).astype(np.int64),
     )
 
 
@@ -345,15 +332,11 @@ class BulkReader:
         self._raw = b""
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
-        self._seen = 0
-        self.compiled_blocks = 0
-        """Blocks the compiled reader has checked (the rest took the numpy steps)."""
 
     def begin(self, text: str) -> None:
         """A new chunk: the blocks held from the last one must have been flushed."""
         self._text, self._ascii = text, text.isascii()
         self._buf = self._newlines = None
-        self._seen += len(text)
 
     def _prepare(self) -> None:
         # zeros past the end: a key read past a short last line meets bytes no key has
@@ -459,12 +442,7 @@ class BulkReader:
         the plan's order, left None for a block that fails a check."""
         plan: _Plan = held[ks[0]][1]
         starts = np.array([held[k][2] for k in ks], np.int64)
-        scan = _compiled() if self._seen > COMPILED_AFTER else None
-        if scan is not None:
-            ok, floats, int_begin, int_end = self._check_compiled(scan, plan, starts)
-            self.compiled_blocks += len(starts)
-        else:
-            ok, floats, int_begin, int_end = self._check(plan, starts)
+        ok, floats, int_begin, int_end = self._check(plan, starts)
         text = self._text
         good = np.flatnonzero(ok)
         if not len(good):
@@ -545,50 +523,11 @@ class BulkReader:
         int_begin = begins[:, plan.int_rows] + plan.key_len[plan.int_rows]
         return ok, floats, int_begin, ends[:, plan.int_rows]
 
-    def _check_compiled(self, scan, plan: _Plan, starts: np.ndarray):
-        """The same checks in one compiled pass; a float text with no exact fast path is
-        read by Python's float."""
-        n, nf, ni = len(starts), len(plan.float_rows), len(plan.int_rows)
-        floats = np.zeros((n, nf))
-        slow = np.zeros((n, nf), bool)
-        fbeg, fend = np.zeros((n, nf), np.int64), np.zeros((n, nf), np.int64)
-        int_begin, int_end = np.zeros((n, ni), np.int64), np.zeros((n, ni), np.int64)
-        ok = np.zeros(n, bool)
-        scan(self._buf, starts, plan.kinds, plan.key_flat, plan.key_off,
-             floats, slow, fbeg, fend, int_begin, int_end, ok)
-        slow &= ok[:, None]
-        if slow.any():
-            raw = self._raw
-            for k, j in zip(*np.nonzero(slow)):
-                value = float(raw[fbeg[k, j] : fend[k, j]])
-                floats[k, j] = value
-                if not abs(value) <= FLT_MAX:
-                    ok[k] = False
-        return ok, floats, int_begin, int_end
-
     def _int(self, text: str) -> int | None:
         value = parse_int(text)
         if len(self._ints) < 4096:  # a capture has a few dozen distinct int texts
             self._ints[text] = value
         return value
-
-
-def _compiled():
-    """The compiled block reader, or None (numba missing, or ACLIGHT_NO_NUMBA set)."""
-    if "scan" not in _SCAN:
-        from .. import kernels
-
-        scan = None
-        if kernels.enabled():
-            try:
-                kernels.use_cache_dir()
-                from . import _scan_numba
-
-                scan = _scan_numba.read_blocks
-            except ImportError:
-                scan = None
-        _SCAN["scan"] = scan
-    return _SCAN["scan"]
 
 
 def _grammar_float(text: bytes) -> float:

@@ -138,29 +138,45 @@ class MemoryImage:
         self.touched = True
 
     def _write_blocks(self) -> None:
-        """Every pending block in the order it was read, so a later dump of a word wins."""
+        """Every pending block in the order it was read, so a later dump of a word wins:
+        each run of blocks of one shape that do not overlap is written in one step, runs
+        one after another; anything else through `_write_overlapping`."""
         blocks, self._blocks = self._blocks, []
-        by_plan: dict[int, list[int]] = {}
-        for k, (_, plan, _, _) in enumerate(blocks):
-            by_plan.setdefault(id(plan), []).append(k)
-        index, values, lines, order = [], [], [], []
-        for ks in by_plan.values():
-            plan = blocks[ks[0]][1]
-            rel = np.array([blocks[k][0] for k in ks], np.int64)
-            first = np.array([blocks[k][3] for k in ks], np.int64)
-            index.append((rel[:, None] + plan.words).ravel())
-            values.append(np.array([blocks[k][2] for k in ks], np.float64).ravel())
-            lines.append((first[:, None] + plan.rows).ravel())
-            order.append(np.repeat(np.array(ks, np.int64), len(plan.words)))
-        index, values = np.concatenate(index), np.concatenate(values)
-        lines, order = np.concatenate(lines), np.concatenate(order)
-        if len(by_plan) > 1:
-            seq = np.argsort(order, kind="stable")
-            index, values, lines = index[seq], values[seq], lines[seq]
-        if np.bincount(index, minlength=WORDS).max() > 1:  # a word dumped twice: keep its last
-            _, last = np.unique(index[::-1], return_index=True)
-            keep = len(index) - 1 - last
-            index, values, lines = index[keep], values[keep], lines[keep]
+        runs: list[tuple[object, list]] = []
+        for block in blocks:
+            if runs and runs[-1][0] is block[1]:
+                runs[-1][1].append(block)
+            else:
+                runs.append((block[1], [block]))
+        for plan, run in runs:
+            rels = [b[0] for b in run]
+            if not plan.distinct_words:  # a union: two rows of one block name one word
+                self._write_overlapping(run)
+                continue
+            if len(run) > 1:
+                ordered = sorted(rels)
+                span = plan.last_word + 1
+                if any(y - x < span for x, y in zip(ordered, ordered[1:])):
+                    self._write_overlapping(run)
+                    continue
+            rel = np.array(rels, np.int64)
+            first = np.array([b[3] for b in run], np.int64)
+            index = (rel[:, None] + plan.words).ravel()
+            self.printed[index] = np.array([b[2] for b in run], np.float64).ravel()
+            self.state[index] = PRINTED
+            self.line[index] = (first[:, None] + plan.rows).ravel()
+
+    def _write_overlapping(self, blocks: list) -> None:
+        """Blocks of one shape some of whose words are dumped twice: each word's last."""
+        plan = blocks[0][1]
+        rel = np.array([b[0] for b in blocks], np.int64)
+        first = np.array([b[3] for b in blocks], np.int64)
+        index = (rel[:, None] + plan.words).ravel()
+        values = np.array([b[2] for b in blocks], np.float64).ravel()
+        lines = (first[:, None] + plan.rows).ravel()
+        _, last = np.unique(index[::-1], return_index=True)
+        keep = len(index) - 1 - last
+        index, values, lines = index[keep], values[keep], lines[keep]
         self.printed[index] = values
         self.state[index] = PRINTED
         self.line[index] = lines
