@@ -42,6 +42,8 @@ _PAD = MAX_KEY + 16
 # and the careful path read every text alike; a text with any other byte takes the careful
 # path, which names what is wrong with it.
 _FLOAT_CHARS = b"0123456789.+-eE"
+_FLOAT_BYTE = np.zeros(256, bool)
+_FLOAT_BYTE[list(_FLOAT_CHARS)] = True
 
 # The first top-level member of each struct we decode, to name a dump cdb printed without
 # its command (inside a breakpoint's command string nothing is echoed).
@@ -499,29 +501,41 @@ class BulkReader:
         nf = len(plan.float_rows)
         floats = np.zeros((n, nf))
         if ok.any():
-            raw = self._raw
-            spans = zip(vs[ok].ravel().tolist(), ve[ok].ravel().tolist())
-            texts = [raw[a:b] for a, b in spans]
-            parsed = None
-            if not b"".join(texts).translate(None, _FLOAT_CHARS):  # no blank inside a text
-                joined = b" ".join(texts)
-                # Within these bytes strtod accepts what float() does, no more; a text it
-                # accepts only in part stops the run (an error, or a short count).
-                try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore", DeprecationWarning)
-                        parsed = np.fromstring(joined, np.float64, sep=" ")
-                except ValueError:
-                    parsed = None
-                if parsed is not None and len(parsed) != len(texts):
-                    parsed = None
-            if parsed is None:  # find the blocks at fault, text by text
-                parsed = np.array([_grammar_float(t) for t in texts], np.float64)
+            a, b = vs[ok].ravel(), ve[ok].ravel()
+            parsed = np.zeros(len(a))
+            # "0", most of what a dump prints, needs no parsing; the other texts are
+            # gathered into one run, a blank after each, and parsed in one call
+            todo = np.flatnonzero((b - a != 1) | (buf[a] != 48))
+            if len(todo):
+                parsed[todo] = self._parse_texts(a[todo], b[todo])
             floats[ok] = parsed.reshape(-1, nf)
             with np.errstate(invalid="ignore"):
                 ok &= (np.abs(floats) <= FLT_MAX).all(axis=1)  # NaN: a text outside the grammar
         int_begin = begins[:, plan.int_rows] + plan.key_len[plan.int_rows]
         return ok, floats, int_begin, ends[:, plan.int_rows]
+
+    def _parse_texts(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The float each text ``buf[a:b]`` reads as; NaN for a text outside the grammar."""
+        buf = self._buf
+        length = b - a
+        total = int(length.sum())
+        run = np.repeat(a - (np.cumsum(length) - length), length) + np.arange(total)
+        chars = buf[run]
+        if _FLOAT_BYTE[chars].all():  # no blank inside a text, no byte outside the grammar
+            joined = np.full(total + len(a), 32, np.uint8)
+            joined[np.arange(total) + np.repeat(np.arange(len(a)), length)] = chars
+            # Within these bytes strtod accepts what float() does, no more; a text it
+            # accepts only in part stops the run (an error, or a short count).
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    parsed = np.fromstring(joined.tobytes(), np.float64, sep=" ")
+            except ValueError:
+                parsed = None
+            if parsed is not None and len(parsed) == len(a):
+                return parsed
+        raw = self._raw  # find the texts at fault, one by one
+        return np.array([_grammar_float(raw[x:y]) for x, y in zip(a.tolist(), b.tolist())], np.float64)
 
     def _int(self, text: str) -> int | None:
         value = parse_int(text)
