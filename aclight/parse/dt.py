@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .. import layouts
 from ..schemas import Diagnostic
@@ -53,6 +54,8 @@ _FIRST_MEMBER["Type"] = "_D3DLIGHT9"
 _UNSEEN = object()
 
 # a line's first 8 bytes, little-endian, for the records a piece may start with
+_LINE_KIND = np.zeros(256, np.int8)
+_LINE_KIND[[32, 9, 43]] = 1  # " ", tab, "+": a dt member line
 _ACL1_MEM, _ACL1_END, _ACL1_BEG = (int.from_bytes(t, "little") for t in (b"ACL1 mem", b"ACL1 end", b"ACL1 beg"))
 
 # Where a dump of a struct with no address can only be one thing.
@@ -71,10 +74,8 @@ class _Plan:
     struct: str
     lines: int
     first_key: str
-    key_words: np.ndarray  # every row's fixed text, 8 bytes at a time (little-endian u64)
-    key_masks: np.ndarray  # the bytes of each word that are fixed text
-    key_row: np.ndarray  # the row of each word ...
-    key_col: np.ndarray  # ... and its column in the row
+    key_words: np.ndarray  # (lines, width): each row's fixed text, 8 bytes a word (little-endian u64)
+    key_masks: np.ndarray  # the bytes of each word that are fixed text (none past the row's key)
     key_len: np.ndarray  # each row's fixed length
     fixed_rows: np.ndarray  # rows that are fixed text through their end
     float_rows: np.ndarray
@@ -281,23 +282,21 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
     if max(len(k) for k in fixed) > MAX_KEY:
         return None
     lengths = np.array([len(k) for k in fixed], np.int64)
-    words, masks, word_row, word_col = [], [], [], []
+    width = -(-max(len(k) for k in fixed) // 8)
+    words = np.zeros((len(fixed), width), np.uint64)
+    masks = np.zeros((len(fixed), width), np.uint64)
     for row, key in enumerate(fixed):
         raw = key.encode("ascii")
         for col in range(0, len(raw), 8):
             piece = raw[col : col + 8]
-            words.append(int.from_bytes(piece.ljust(8, b"\0"), "little"))
-            masks.append((1 << (8 * len(piece))) - 1)
-            word_row.append(row)
-            word_col.append(col)
+            words[row, col // 8] = int.from_bytes(piece.ljust(8, b"\0"), "little")
+            masks[row, col // 8] = (1 << (8 * len(piece))) - 1
     return _Plan(
         struct=struct,
         lines=len(keys),
         first_key=fixed[0],
-        key_words=np.array(words, np.uint64),
-        key_masks=np.array(masks, np.uint64),
-        key_row=np.array(word_row, np.int64),
-        key_col=np.array(word_col, np.int64),
+        key_words=words,
+        key_masks=masks,
         key_len=lengths,
         fixed_rows=np.array(fixed_rows, np.int64),
         float_rows=np.array(float_rows, np.int64),
@@ -357,18 +356,19 @@ class BulkReader:
             return None
         self._prepare()
         buf, nl, words = self._buf, self._newlines, self._words
-        nl = nl[: np.searchsorted(nl, len(self._text))]  # the padding holds no newline anyway
         starts = np.empty_like(nl)
         starts[0] = 0
         starts[1:] = nl[:-1] + 1
         first = buf[starts]
-        kind = ((first == 32) | (first == 9) | (first == 43)).astype(np.int8)
-        head = words[starts]  # 8 bytes from the line start (zeros past the end)
-        after = buf[starts + 8]
-        record = (((head == _ACL1_MEM) | (head == _ACL1_END)) & (after == 32)) | (
-            (head == _ACL1_BEG) & (buf[starts + 8] == 105) & (buf[starts + 9] == 110)
-            & (buf[starts + 10] == 32))
-        kind[record] = 2
+        kind = _LINE_KIND[first]  # 1 for a member line's first byte, else 0
+        maybe = np.flatnonzero(first == 65)  # "A": a record maybe
+        if len(maybe):
+            at = starts[maybe]
+            head = words[at]  # 8 bytes from the line start (zeros past the end)
+            record = (((head == _ACL1_MEM) | (head == _ACL1_END)) & (buf[at + 8] == 32)) | (
+                (head == _ACL1_BEG) & (buf[at + 8] == 105) & (buf[at + 9] == 110)
+                & (buf[at + 10] == 32))
+            kind[maybe[record]] = 2
         cut = np.ones(len(kind), bool)
         cut[1:] = (kind[1:] != kind[:-1]) | (kind[1:] == 0)
         at = np.flatnonzero(cut)
@@ -480,8 +480,12 @@ class BulkReader:
         begins = np.empty_like(ends)
         begins[:, 0] = starts
         begins[:, 1:] = ends[:, :-1] + 1
-        words = self._words[begins[:, plan.key_row] + plan.key_col]
-        ok = ((words & plan.key_masks) == plan.key_words).all(axis=1)
+        # each line's first `width` words in one row gather (a view: row i is the words
+        # at bytes i, i + 8, ...; the padding keeps the last line's row inside the buffer)
+        width = plan.key_words.shape[1]
+        rows = as_strided(self._words, (len(self._words) - 8 * (width - 1), width), (1, 8))
+        words = rows[begins.ravel()].reshape(n, plan.lines, width)
+        ok = ((words & plan.key_masks) == plan.key_words).all(axis=(1, 2))
         if len(plan.fixed_rows):
             stop = ends[:, plan.fixed_rows]
             stop = stop - (buf[stop - 1] == 13)  # a CR before the LF
