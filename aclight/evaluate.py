@@ -41,6 +41,8 @@ from aclight.engines.base import (
     quaternion_matrix,
 )
 from aclight.errors import AclightError, SceneStageError, UsageError
+from aclight.parse import to_model
+from aclight.parse.stream import CellData, FrameData
 from aclight.schemas import (
     Capture, Cell, Diagnostic, Frame, Light, LightRef, Model, Placement, slot_label,
 )
@@ -1256,19 +1258,21 @@ class SceneAssembler:
         # a negative index needs the last -index frames, and no more
         self._tail: deque[Frame] = deque(maxlen=-index if index is not None and index < 0 else 1)
 
-    def add(self, frame: Frame) -> None:
+    def add(self, frame: Frame | FrameData) -> None:
+        """One frame, as a model or as decoded (``FrameData``: its lights and cells are
+        modelled only if they are the ones kept)."""
         self.frames += 1
-        if frame.lights:
+        if _has_lights(frame):
             self.with_lights.append(frame.index)
             self._lit = frame
-            if frame.num_static_lights is not None:
+            if _num_static(frame) is not None:
                 self._world = frame
         if self.index is not None:
             if self.index >= 0 and frame.index == self.index:
                 self._chosen = frame
             elif self.index < 0:
                 self._tail.append(frame)
-        for cell in frame.cells:
+        for cell in frame.cell_data if isinstance(frame, FrameData) else frame.cells:
             self.cells[cell.cell_id] = cell
 
     def lights_frame(self) -> Frame:
@@ -1277,25 +1281,25 @@ class SceneAssembler:
             chosen = self._world or self._lit
             if chosen is None:
                 raise EvaluateError(f"{self.source}: no frame holds lights (dump world_lights first)")
-            return chosen
+            return _model(chosen)
         frame = self._chosen
         if self.index < 0 and len(self._tail) == -self.index:
             frame = self._tail[0]
         if frame is None:
             have = f"frames 0 to {self.frames - 1}, or -1 to -{self.frames}" if self.frames else "no frames"
             raise FrameChoiceError(f"{self.source}: no frame {self.index} ({have})")
-        if not frame.lights:
+        if not _has_lights(frame):
             shown = ", ".join(map(str, self.with_lights[:12])) + (", ..." if len(self.with_lights) > 12 else "")
             raise EvaluateError(
                 f"{self.source}: frame {frame.index} holds no lights (frames with lights: {shown or 'none'})"
             )
-        return frame
+        return _model(frame)
 
     def scene(self, extra_cells: Sequence[Cell] = ()) -> tuple[Frame, tuple[Diagnostic, ...]]:
         """The lights' frame with every captured cell and the hand-written ones (a cell the
         capture also dumped is the capture's)."""
         frame = self.lights_frame()
-        cells = dict(self.cells)
+        cells = {k: c.model() if isinstance(c, CellData) else c for k, c in self.cells.items()}
         notes: list[Diagnostic] = []
         for cell in extra_cells:
             if cell.cell_id in cells:
@@ -1311,6 +1315,20 @@ class SceneAssembler:
                 " a --scene file)"
             )
         return frame.model_copy(update={"cells": list(cells.values())}), tuple(notes)
+
+
+def _has_lights(frame: Frame | FrameData) -> bool:
+    return frame.light_count > 0 if isinstance(frame, FrameData) else bool(frame.lights)
+
+
+def _num_static(frame: Frame | FrameData) -> int | None:
+    if isinstance(frame, FrameData):
+        return frame.world.num_static_lights if frame.world is not None else None
+    return frame.num_static_lights
+
+
+def _model(frame: Frame | FrameData) -> Frame:
+    return to_model(frame) if isinstance(frame, FrameData) else frame
 
 
 def assemble_scene(

@@ -38,6 +38,7 @@ from .evaluate import (
     WallExplanation, WallPlace, compare, difference_causes, evaluate_frame, group_causes,
 )
 from .parse import FrameStream, open_capture
+from .parse.stream import FrameData
 from .parse import read_capture as _read_whole
 from .schemas import Capture, Cell, Diagnostic, Frame
 
@@ -103,6 +104,13 @@ def _frames(stream: FrameStream, path: str) -> Iterator[Frame]:
         raise InputError(f"{path}: read failed ({exc.strerror or exc})") from None
 
 
+def _frame_data(stream: FrameStream, path: str) -> Iterator[FrameData]:
+    try:
+        yield from stream.iter_data()
+    except OSError as exc:
+        raise InputError(f"{path}: read failed ({exc.strerror or exc})") from None
+
+
 def _info(stream: FrameStream, frames: int) -> CaptureInfo:
     partial = 1 if stream.decoder.partial.strip() else 0
     return CaptureInfo(stream.source, stream.encoding, stream.parser.lines + partial, frames,
@@ -116,9 +124,9 @@ def _nothing_read(info: CaptureInfo) -> InputError:
 def stream_scene(path: str, frame: int | None,
                  on_error: OnError | str = OnError.COLLECT) -> tuple[CaptureInfo, SceneAssembler]:
     """Read the capture once, keeping what its scene needs (``SceneAssembler``)."""
-    with open_frames(path, on_error) as (stream, frames):
+    with open_frames(path, on_error) as (stream, _):
         assembler = SceneAssembler(stream.source, frame)
-        for f in frames:
+        for f in _frame_data(stream, path):  # decoded only: the kept frame is modelled at the end
             assembler.add(f)
         info = _info(stream, assembler.frames)
     return info, assembler

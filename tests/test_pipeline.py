@@ -77,6 +77,36 @@ def test_a_long_log_of_the_hall_repeated_is_the_hall(tmp_path):
     assert repeated.walls == short.walls and repeated.ground_truth == short.ground_truth
 
 
+def test_a_streamed_scene_models_only_the_frame_and_cells_it_keeps(tmp_path, monkeypatch):
+    # a long log re-dumps the lights and every cell hit after hit: only the lights' frame
+    # and the latest dump of each cell become models
+    from aclight import evaluate
+    from aclight.parse import stream as stream_module
+
+    long = tmp_path / "long.log"
+    write_long_hall(long, 0.3)
+    hall = read_capture(HALL).frames
+    hall_cells = {c.cell_id for f in hall for c in f.cells}
+    made = {"frames": 0, "cells": 0}
+    real_frame, real_cell = evaluate.to_model, stream_module._cell_model
+
+    def frame_model(frame):
+        made["frames"] += 1
+        return real_frame(frame)
+
+    def cell_model(*parts):
+        made["cells"] += 1
+        return real_cell(*parts)
+
+    monkeypatch.setattr(evaluate, "to_model", frame_model)
+    monkeypatch.setattr(stream_module, "_cell_model", cell_model)
+    info, assembler = pipeline.stream_scene(str(long), None)
+    frame, _ = assembler.scene()
+    assert info.frames > 4 * len(hall)
+    assert made == {"frames": 1, "cells": len(hall_cells)}
+    assert {c.cell_id for c in frame.cells} == hall_cells
+
+
 def test_the_frame_is_chosen_as_parse_numbers_them_negative_from_the_end():
     n = len(read_capture(HALL).frames)
     options = Options()

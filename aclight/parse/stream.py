@@ -60,20 +60,43 @@ MAX_DIAGNOSTICS = 10_000
 """Diagnostics listed per capture; the rest are counted by kind (see CaptureParser.keep)."""
 
 
+class CellData:
+    """A cell dump as decoded and checked, its model built when first asked for (a log
+    re-dumps each cell hit after hit; a reader that keeps only the latest builds one)."""
+
+    __slots__ = ("cell_id", "_parts", "_model")
+
+    def __init__(self, cell_id: int, parts: tuple) -> None:
+        self.cell_id = cell_id
+        self._parts = parts
+        self._model: Cell | None = None
+
+    def model(self) -> Cell:
+        if self._model is None:
+            self._model = _cell_model(*self._parts)
+            self._parts = ()
+        return self._model
+
+
 @dataclass
 class FrameData:
-    """One breakpoint hit as decoded: lights still in columns until a model is wanted."""
+    """One breakpoint hit as decoded: lights still in columns, cells still in arrays, until
+    a model is wanted."""
 
     index: int
     line: int
     trigger: str | None
     world: WorldState | None
-    cells: list[Cell]
+    cell_data: list[CellData]
     hardware_slots: list[HardwareSlot]
 
     @property
     def light_count(self) -> int:
         return self.world.light_count if self.world else 0
+
+    @property
+    def cells(self) -> list[Cell]:
+        return [c.model() for c in self.cell_data]
 
     def header(self) -> dict:
         """The frame's fields before its lights, in the model's order."""
@@ -138,7 +161,7 @@ class CaptureParser:
         self.frames_emitted = 0
         self.ended = False
         self._frame = _FrameBuilder(line=1, trigger=None)
-        self._out: list[tuple[_FrameBuilder, int, list[Cell]]] = []
+        self._out: list[tuple[_FrameBuilder, int, list[CellData]]] = []
         self._decoded: list[FrameData] = []
         self.batch_hook: Callable[[dict], None] | None = None
         """Called with each batch's plain lights per list (the checks that run on arrays)."""
@@ -288,7 +311,7 @@ class CaptureParser:
                 line=fb.line,
                 trigger=fb.trigger,
                 world=next(it) if fb.image.touched else None,
-                cells=cells,
+                cell_data=cells,
                 hardware_slots=fb.hardware_slots,
             )
             for fb, index, cells in ready
@@ -611,7 +634,8 @@ class CaptureParser:
         if self._dt is not None and self._dt.started:
             self._dt = None
 
-    def _finish_cell(self, cb: _CellBuilder) -> Cell | None:
+    def _finish_cell(self, cb: _CellBuilder) -> CellData | None:
+        """The cell's checks, said now; its model is built later (``CellData``)."""
         label = f"cell 0x{cb.cell_id:08x}"
         missing_v = np.flatnonzero(~cb.vertex_seen)
         missing_t = np.flatnonzero(~cb.triangle_seen)
@@ -636,25 +660,30 @@ class CaptureParser:
         if bad_tri.any():
             msg = f"{label}: triangles {_ranges(np.flatnonzero(bad_tri))} index past the vertices"
             self._say(cb.line, "error", "bad-record", msg)
-        seen = cb.vertex_seen
-        remap = np.cumsum(seen) - 1
-        usable = tri_ok & seen[np.minimum(cb.triangles, nvert - 1)].all(axis=1) if nvert else tri_ok
-        vertices = [
-            Vertex.model_construct(
-                position=tuple(floats[i, 0:3].tolist()),
-                normal=tuple(floats[i, 3:6].tolist()),
-                diffuse=int(cb.vertices[i, 6]),
-            )
-            for i in np.flatnonzero(seen)
-        ]
-        triangles = [tuple(int(remap[k]) for k in t) for t in cb.triangles[usable]]
-        return Cell.model_construct(
-            cell_id=cb.cell_id,
-            placement=placement,
-            vertices=vertices,
-            triangles=triangles,
-            line=cb.line,
+        return CellData(cb.cell_id, (cb, floats, tri_ok, placement))
+
+
+def _cell_model(cb: _CellBuilder, floats: np.ndarray, tri_ok: np.ndarray, placement) -> Cell:
+    nvert = len(cb.vertex_seen)
+    seen = cb.vertex_seen
+    remap = np.cumsum(seen) - 1
+    usable = tri_ok & seen[np.minimum(cb.triangles, nvert - 1)].all(axis=1) if nvert else tri_ok
+    vertices = [
+        Vertex.model_construct(
+            position=tuple(floats[i, 0:3].tolist()),
+            normal=tuple(floats[i, 3:6].tolist()),
+            diffuse=int(cb.vertices[i, 6]),
         )
+        for i in np.flatnonzero(seen)
+    ]
+    triangles = [tuple(int(remap[k]) for k in t) for t in cb.triangles[usable]]
+    return Cell.model_construct(
+        cell_id=cb.cell_id,
+        placement=placement,
+        vertices=vertices,
+        triangles=triangles,
+        line=cb.line,
+    )
 
 
 def _decode_mem_records(block: str):
