@@ -184,3 +184,50 @@ def test_pieces_cut_in_numpy_steps_are_the_patterns_pieces(lines, end):
         assert got is None
         return
     assert list(zip(*got)) == pattern_pieces(text)
+
+
+# -- ACL1 vtx and tri records: one step against record by record ------------------------
+
+HALL_TEXT = (FIXTURES.parents[1] / "aclight" / "data" / "holtburg-meeting-hall.log").read_bytes().decode("cp1252")
+
+
+def mutate_geometry(text: str, line_no: int, token_no: int, token: str) -> str:
+    lines = text.split("\n")
+    geometry = [i for i, l in enumerate(lines) if l.startswith(("ACL1 vtx ", "ACL1 tri "))]
+    i = geometry[line_no % len(geometry)]
+    parts = lines[i].split(" ")
+    k = 2 + token_no % (len(parts) - 2)
+    parts[k] = token
+    lines[i] = " ".join(parts)
+    return "\n".join(lines)
+
+
+def test_the_halls_geometry_is_read_in_runs():
+    fs = FrameStream(io.BytesIO(HALL_TEXT.encode("cp1252")), "<t>")
+    calls = []
+    real = fs.parser._put_geometry
+    fs.parser._put_geometry = lambda *a: calls.append(len(a[0]) + len(a[1])) or real(*a)
+    capture = capture_of(fs, list(fs))
+    assert sum(calls) == HALL_TEXT.count("ACL1 vtx ") + HALL_TEXT.count("ACL1 tri ")
+    assert capture.model_dump_json() == read(HALL_TEXT, False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 400), st.integers(0, 10),
+       st.sampled_from(["00000000", "0000000", "000000000", "0000000g", "????????", "ffffffff",
+                        "00000400", "a9b40101", "00000001", "", "0000 000", "7fc00000"])
+       | st.text(alphabet="0123456789abcdefABCDEFg? \t\r", min_size=0, max_size=10))
+def test_geometry_records_read_alike_in_runs_and_one_by_one(line_no, token_no, token):
+    text = mutate_geometry(HALL_TEXT, line_no, token_no, token)
+    assert read(text, True) == read(text, False)
+
+
+def test_a_geometry_record_repeated_in_a_run_keeps_the_later_one():
+    lines = HALL_TEXT.split("\n")
+    i = next(k for k, l in enumerate(lines) if l.startswith("ACL1 vtx "))
+    again = lines[i].split(" ")
+    again[-2] = "3f000000"  # the same vertex, another normal z
+    lines.insert(i + 1, " ".join(again))
+    text = "\n".join(lines)
+    assert read(text, True) == read(text, False)
+    assert read(text, True) != read(HALL_TEXT, True)

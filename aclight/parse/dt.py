@@ -56,7 +56,8 @@ _UNSEEN = object()
 # a line's first 8 bytes, little-endian, for the records a piece may start with
 _LINE_KIND = np.zeros(256, np.int8)
 _LINE_KIND[[32, 9, 43]] = 1  # " ", tab, "+": a dt member line
-_ACL1_MEM, _ACL1_END, _ACL1_BEG = (int.from_bytes(t, "little") for t in (b"ACL1 mem", b"ACL1 end", b"ACL1 beg"))
+_ACL1_MEM, _ACL1_END, _ACL1_BEG, _ACL1_VTX, _ACL1_TRI = (
+    int.from_bytes(t, "little") for t in (b"ACL1 mem", b"ACL1 end", b"ACL1 beg", b"ACL1 vtx", b"ACL1 tri"))
 
 # Where a dump of a struct with no address can only be one thing.
 _SINGLETON_ADDRESS = {"LightParms": layouts.WORLD_LIGHTS_ADDRESS}
@@ -350,7 +351,8 @@ class BulkReader:
     def pieces(self) -> tuple[list, list, list, list] | None:
         """The chunk cut as ``stream._PIECE`` cuts it, in numpy steps: (kind, start, end,
         lines) of each run of member lines (kind 1), of `ACL1 mem|begin|end ` records (2)
-        and of each other line (0), ends past the newline. None for a chunk that is not
+        and of each other line (0), ends past the newline; and, where the pattern sees
+        single lines, runs of `ACL1 vtx|tri ` records (3). None for a chunk that is not
         ASCII (its characters are not its bytes) or when the bulk path is off."""
         if not (self._ascii and self.enabled) or not self._text:
             return None
@@ -369,6 +371,8 @@ class BulkReader:
                 (head == _ACL1_BEG) & (buf[at + 8] == 105) & (buf[at + 9] == 110)
                 & (buf[at + 10] == 32))
             kind[maybe[record]] = 2
+            geometry = ((head == _ACL1_VTX) | (head == _ACL1_TRI)) & (buf[at + 8] == 32)
+            kind[maybe[geometry]] = 3
         cut = np.ones(len(kind), bool)
         cut[1:] = (kind[1:] != kind[:-1]) | (kind[1:] == 0)
         at = np.flatnonzero(cut)

@@ -16,6 +16,7 @@ from functools import lru_cache
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .. import layouts
 from ..errors import CaptureError, OnError
@@ -260,6 +261,8 @@ class CaptureParser:
                 line += lines
             elif kind == 2:
                 line = self._records(text[start:end], line)
+            elif kind == 3:
+                line = self._geometry(start, lines, line)
             else:
                 line += 1
                 self.lines = line
@@ -485,6 +488,49 @@ class CaptureParser:
         self.lines = line + n_lines
         return self.lines
 
+    def _geometry(self, start: int, count: int, line: int) -> int:
+        """A run of `ACL1 vtx` and `ACL1 tri` records (the cells' vertex buffers, most of a
+        hall-like capture) at offset `start` of the chunk: decoded and written in one step
+        when every record is well formed and lands in a cell of this hit, each record at
+        its own index; otherwise record by record, which names each fault. Returns the
+        last line."""
+        bulk = self._bulk
+        decoded = _decode_geometry(bulk._buf, bulk._newlines, start, count)
+        if decoded is None or not self._put_geometry(*decoded):
+            text = bulk._text
+            for i, (a, b) in enumerate(_line_spans(bulk._newlines, start, count)):
+                self._record(text[a:b].removesuffix("\r"), line + 1 + i)
+        self.lines = line + count
+        return self.lines
+
+    def _put_geometry(self, vtx: np.ndarray, tri: np.ndarray) -> bool:
+        """Write decoded vtx rows (cell, index, 7 words) and tri rows (cell, index, 3
+        corners) into their cells; False, writing nothing, when any would be refused or
+        two share a cell and index (the record-by-record path decides those)."""
+        cells = self._frame.cells
+        writes = []
+        for rows, limit_attr, kind in ((vtx, "vertices", 0), (tri, "triangles", 1)):
+            if not len(rows):
+                continue
+            ids = rows[:, 0]
+            for cell_id in np.unique(ids).tolist():
+                cell = cells.get(cell_id)
+                if cell is None:
+                    return False
+                mine = rows[ids == cell_id] if len(ids) and (ids != cell_id).any() else rows
+                index = mine[:, 1].astype(np.int64)
+                if index.max() >= len(getattr(cell, limit_attr)) or len(np.unique(index)) != len(index):
+                    return False
+                writes.append((cell, kind, index, mine))
+        for cell, kind, index, mine in writes:
+            if kind == 0:
+                cell.vertices[index] = mine[:, 2:9]
+                cell.vertex_seen[index] = True
+            else:
+                cell.triangles[index] = mine[:, 2:5]
+                cell.triangle_seen[index] = True
+        return True
+
     def _record(self, text: str, line: int) -> None:
         parts = text.split()
         kind = parts[1] if len(parts) > 1 else ""
@@ -684,6 +730,55 @@ def _cell_model(cb: _CellBuilder, floats: np.ndarray, tri_ok: np.ndarray, placem
         triangles=triangles,
         line=cb.line,
     )
+
+
+_VTX_FIELDS, _TRI_FIELDS = _RECORD_FIELDS["vtx"], _RECORD_FIELDS["tri"]
+_HEX_VALUE = np.full(256, 255, np.uint8)
+_HEX_VALUE[np.frombuffer(b"0123456789", np.uint8)] = np.arange(10)
+_HEX_VALUE[np.frombuffer(b"abcdef", np.uint8)] = np.arange(10, 16)
+_HEX_VALUE[np.frombuffer(b"ABCDEF", np.uint8)] = np.arange(10, 16)
+
+
+def _line_spans(newlines: np.ndarray, start: int, count: int) -> list[tuple[int, int]]:
+    """(start, end before the newline) of `count` lines from offset `start`."""
+    first = int(np.searchsorted(newlines, start))
+    ends = newlines[first : first + count].tolist()
+    return list(zip([start] + [e + 1 for e in ends[:-1]], ends))
+
+
+def _decode_geometry(buf: np.ndarray, newlines: np.ndarray, start: int, count: int):
+    """The vtx rows (cell, index, x, y, z, nx, ny, nz, diffuse) and tri rows (cell, index,
+    a, b, c) of a run of `count` records from offset `start` of the chunk, as uint32; None
+    unless every record is exactly `ACL1 vtx|tri ` and its fields, each eight hex digits
+    after one space, then the line end (CRLF or LF)."""
+    first = int(np.searchsorted(newlines, start))
+    ends = newlines[first : first + count]
+    starts = np.empty_like(ends)
+    starts[0] = start
+    starts[1:] = ends[:-1] + 1
+    stop = ends - (buf[ends - 1] == 13)  # a CR before the LF
+    is_vtx = buf[starts + 5] == ord("v")
+    out = []
+    for fields, rows in ((_VTX_FIELDS, is_vtx), (_TRI_FIELDS, ~is_vtx)):
+        s = starts[rows]
+        width = 9 + 9 * fields - 1
+        if not len(s):
+            out.append(np.zeros((0, fields), np.uint32))
+            continue
+        if ((stop[rows] - s) != width).any():
+            return None
+        text = as_strided(buf, (len(buf) - width, width), (1, 1))[s]  # (n, width) bytes
+        body = text[:, 8:].reshape(len(s), fields, 9)  # " xxxxxxxx" a field
+        if (body[:, :, 0] != 32).any():
+            return None
+        nibbles = _HEX_VALUE[body[:, :, 1:]]
+        if (nibbles == 255).any():
+            return None
+        value = np.zeros((len(s), fields), np.uint32)
+        for k in range(8):
+            value = (value << np.uint32(4)) | nibbles[:, :, k]
+        out.append(value)
+    return out[0], out[1]
 
 
 def _decode_mem_records(block: str):
