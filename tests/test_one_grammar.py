@@ -231,3 +231,50 @@ def test_a_geometry_record_repeated_in_a_run_keeps_the_later_one():
     text = "\n".join(lines)
     assert read(text, True) == read(text, False)
     assert read(text, True) != read(HALL_TEXT, True)
+
+
+# -- many texts at once: each distinct text parsed once ---------------------------------
+
+def many_dumps(tokens: list[str]) -> str:
+    """The fixture's hit again and again, each copy's intensity another token."""
+    key = "      +0x05c intensity        : "
+    return "".join(with_token(key, t) for t in tokens)
+
+
+MANY = [t for t in FLOATS + EDGE_FLOATS] * 12
+
+
+def test_many_dumps_of_every_token_read_alike_on_both_paths():
+    text = many_dumps(MANY)
+    assert read(text, True) == read(text, False)
+
+
+def test_texts_that_share_a_hash_are_still_told_apart(monkeypatch):
+    # with every multiplier zero the hash is the length alone: every text of a length
+    # lands in one group, and the full comparison must split them again
+    from aclight.parse import dt as dt_module
+
+    text = many_dumps(MANY)
+    careful = read(text, False)
+    monkeypatch.setattr(dt_module, "_MIX1", dt_module.np.uint64(0))
+    monkeypatch.setattr(dt_module, "_MIX2", dt_module.np.uint64(0))
+    assert read(text, True) == careful
+
+
+def test_grouped_texts_read_as_each_alone():
+    import numpy as np
+
+    from aclight.parse.dt import BulkReader
+
+    texts = [t for t in FLOATS + EDGE_FLOATS if t.isascii() and "\t" not in t and " " not in t and t]
+    texts = texts * 30
+    chunk = " ".join(texts) + "\n"
+    reader = BulkReader()
+    reader.begin(chunk)
+    reader._prepare()
+    starts = np.cumsum([0] + [len(t) + 1 for t in texts[:-1]])
+    ends = starts + np.array([len(t) for t in texts])
+    grouped = reader._parse_texts(starts, ends)
+    alone = np.array([reader._parse_run(np.array([s]), np.array([e]))[0] for s, e in zip(starts, ends)])
+    assert len(texts) >= 256
+    assert grouped.tobytes() == alone.tobytes()

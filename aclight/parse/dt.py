@@ -45,6 +45,8 @@ _PAD = MAX_KEY + 16
 _FLOAT_CHARS = b"0123456789.+-eE"
 _FLOAT_BYTE = np.zeros(256, bool)
 _FLOAT_BYTE[list(_FLOAT_CHARS)] = True
+_LOW_BYTES = np.array([(1 << (8 * k)) - 1 for k in range(9)], np.uint64)  # the low k bytes of a word
+_MIX1, _MIX2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F)  # odd: a hash, never a decision
 
 # The first top-level member of each struct we decode, to name a dump cdb printed without
 # its command (inside a breakpoint's command string nothing is echoed).
@@ -278,8 +280,8 @@ def _make_plan(struct: str, keys: tuple[str, ...], texts: list[str]) -> _Plan | 
             int_rows.append(row)
             int_words.append(offset // 4)
             int_ranges.append(INT_RANGES[kind])
-    if not float_rows:
-        return None  # nothing worth the fast path
+    if not float_rows and not int_rows:
+        return None  # nothing to read
     if max(len(k) for k in fixed) > MAX_KEY:
         return None
     lengths = np.array([len(k) for k in fixed], np.int64)
@@ -508,7 +510,7 @@ class BulkReader:
         ok &= (ve > vs).all(axis=1)
         nf = len(plan.float_rows)
         floats = np.zeros((n, nf))
-        if ok.any():
+        if nf and ok.any():
             a, b = vs[ok].ravel(), ve[ok].ravel()
             parsed = np.zeros(len(a))
             # "0", most of what a dump prints, needs no parsing; the other texts are
@@ -523,7 +525,30 @@ class BulkReader:
         return ok, floats, int_begin, ends[:, plan.int_rows]
 
     def _parse_texts(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """The float each text ``buf[a:b]`` reads as; NaN for a text outside the grammar."""
+        """The float each text ``buf[a:b]`` reads as; NaN for a text outside the grammar.
+
+        A capture prints the same few numbers hit after hit, so texts of up to 16 bytes
+        are grouped by their bytes (two words and the length, compared in full after a
+        hash groups them) and each distinct text is parsed once."""
+        length = b - a
+        if len(a) < 256:
+            return self._parse_run(a, b)
+        words = self._words
+        k1 = words[a] & _LOW_BYTES[np.minimum(length, 8)]
+        k2 = words[a + 8] & _LOW_BYTES[np.clip(length - 8, 0, 8)]
+        digest = k1 * _MIX1 + k2 * _MIX2 + length.astype(np.uint64)
+        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+        rep = first[inverse]
+        alone = (length > 16) | (k1 != k1[rep]) | (k2 != k2[rep]) | (length != length[rep])
+        out = self._parse_run(a[first], b[first])[inverse]
+        if alone.any():  # a longer text, or a hash shared by two texts: parsed by itself
+            odd = np.flatnonzero(alone)
+            out[odd] = self._parse_run(a[odd], b[odd])
+        return out
+
+    def _parse_run(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """`_parse_texts` without the grouping: every text gathered into one run for strtod."""
         buf = self._buf
         length = b - a
         total = int(length.sum())

@@ -375,7 +375,6 @@ class CaptureParser:
         address = parse_address(address_text)
         if address is None or self._memory == "other":
             return
-        self._bulk.flush()  # a dt block read before this row must be written before it
         tokens = rest.split()
         kind = self._memory or _guess_row(tokens)
         if kind == "pointer":
@@ -383,7 +382,8 @@ class CaptureParser:
         if kind == "symbols":
             tokens, kind = tokens[:1], ("qword" if "`" in tokens[0] else "dword")
         if not any(layouts.in_world_lights(address + 8 * i) for i in range(len(tokens) + 1)):
-            return
+            return  # a disassembly line or other memory: nothing to write, nothing to wait for
+        self._bulk.flush()  # a dt block read before this row must be written before it
         image = self._frame.image
         unit = 8 if kind == "qword" else 4
         per_row = (self._columns if self._memory else None) or ROW_VALUES[kind]
