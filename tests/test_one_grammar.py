@@ -235,18 +235,19 @@ def test_a_geometry_record_repeated_in_a_run_keeps_the_later_one():
 
 # -- many texts at once: each distinct text parsed once ---------------------------------
 
-def many_dumps(tokens: list[str]) -> str:
-    """The fixture's hit again and again, each copy's intensity another token."""
-    key = "      +0x05c intensity        : "
+def many_dumps(tokens: list[str], key: str = "      +0x05c intensity        : ") -> str:
+    """The fixture's hit again and again, each copy's field `key` another token."""
     return "".join(with_token(key, t) for t in tokens)
 
 
 MANY = [t for t in FLOATS + EDGE_FLOATS] * 12
+MANY_INTS = INTS * 24
 
 
 def test_many_dumps_of_every_token_read_alike_on_both_paths():
-    text = many_dumps(MANY)
-    assert read(text, True) == read(text, False)
+    for text in (many_dumps(MANY), many_dumps(MANY_INTS, "   +0x06c cellID           : "),
+                 many_dumps(MANY_INTS, "      +0x000 Type             : ")):
+        assert read(text, True) == read(text, False)
 
 
 def test_texts_that_share_a_hash_are_still_told_apart(monkeypatch):
@@ -254,11 +255,10 @@ def test_texts_that_share_a_hash_are_still_told_apart(monkeypatch):
     # lands in one group, and the full comparison must split them again
     from aclight.parse import dt as dt_module
 
-    text = many_dumps(MANY)
-    careful = read(text, False)
-    monkeypatch.setattr(dt_module, "_MIX1", dt_module.np.uint64(0))
-    monkeypatch.setattr(dt_module, "_MIX2", dt_module.np.uint64(0))
-    assert read(text, True) == careful
+    texts = [many_dumps(MANY), many_dumps(MANY_INTS, "   +0x06c cellID           : ")]
+    careful = [read(t, False) for t in texts]
+    monkeypatch.setattr(dt_module, "_MIX", dt_module._MIX * dt_module.np.uint64(0))
+    assert [read(t, True) for t in texts] == careful
 
 
 def test_grouped_texts_read_as_each_alone():

@@ -46,7 +46,8 @@ _FLOAT_CHARS = b"0123456789.+-eE"
 _FLOAT_BYTE = np.zeros(256, bool)
 _FLOAT_BYTE[list(_FLOAT_CHARS)] = True
 _LOW_BYTES = np.array([(1 << (8 * k)) - 1 for k in range(9)], np.uint64)  # the low k bytes of a word
-_MIX1, _MIX2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F)  # odd: a hash, never a decision
+_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93,
+                 0x27D4EB2F165667C5], np.uint64)  # odd multipliers: a hash groups texts, never decides they are equal
 
 # The first top-level member of each struct we decode, to name a dump cdb printed without
 # its command (inside a breakpoint's command string nothing is echoed).
@@ -89,15 +90,6 @@ class _Plan:
     last_word: int
     distinct_words: bool  # no two rows name the same word (no union member read twice)
     end_stack: tuple[tuple[int, str], ...]
-
-    def ints_fit(self, ints: list[int]) -> bool:
-        """Whether every int of many blocks (one block after another) is in its kind's range."""
-        width = len(self.int_ranges)
-        for k, (lo, hi) in enumerate(self.int_ranges):
-            column = ints[k::width]
-            if min(column) < lo or max(column) > hi:
-                return False
-        return True
 
 
 @dataclass
@@ -456,21 +448,10 @@ class BulkReader:
         if not len(good):
             return
         if len(plan.int_rows):
-            # every int text of every good block in one list, then one range check
-            begin = int_begin[good].ravel().tolist()
-            end = int_end[good].ravel().tolist()
-            cache = self._ints
-            ints = [cache[t] if t in cache else self._int(t) for t in [text[a:b] for a, b in zip(begin, end)]]
-            width = len(plan.int_rows)
-            if None in ints or not plan.ints_fit(ints):
-                fits = [None not in ints[i : i + width] and all(
-                    lo <= x <= hi for x, (lo, hi) in zip(ints[i : i + width], plan.int_ranges))
-                    for i in range(0, len(ints), width)]
-                keep = np.array(fits, bool)
-                good, ints = good[keep], [v for v, f in zip(ints, np.repeat(keep, width)) if f]
-            block_values = np.concatenate(
-                [floats[good], np.array(ints, np.float64).reshape(len(good), width)], axis=1
-            )
+            ints, fits = self._ints_of(plan, int_begin[good], int_end[good])
+            if not fits.all():
+                good, ints = good[fits], ints[fits]
+            block_values = np.concatenate([floats[good], ints], axis=1)
         else:
             block_values = floats[good]
         for j, b in enumerate(good.tolist()):
@@ -530,22 +511,38 @@ class BulkReader:
         A capture prints the same few numbers hit after hit, so texts of up to 16 bytes
         are grouped by their bytes (two words and the length, compared in full after a
         hash groups them) and each distinct text is parsed once."""
-        length = b - a
         if len(a) < 256:
             return self._parse_run(a, b)
-        words = self._words
-        k1 = words[a] & _LOW_BYTES[np.minimum(length, 8)]
-        k2 = words[a + 8] & _LOW_BYTES[np.clip(length - 8, 0, 8)]
-        digest = k1 * _MIX1 + k2 * _MIX2 + length.astype(np.uint64)
-        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
-        inverse = inverse.ravel()
-        rep = first[inverse]
-        alone = (length > 16) | (k1 != k1[rep]) | (k2 != k2[rep]) | (length != length[rep])
+        first, inverse, alone = self._group(a, b, 2)
         out = self._parse_run(a[first], b[first])[inverse]
         if alone.any():  # a longer text, or a hash shared by two texts: parsed by itself
             odd = np.flatnonzero(alone)
             out[odd] = self._parse_run(a[odd], b[odd])
         return out
+
+    def _group(self, a: np.ndarray, b: np.ndarray, n_words: int, tag: np.ndarray | None = None):
+        """The texts ``buf[a:b]`` grouped by their bytes (and `tag`, when given): (first,
+        inverse, alone), the first text of each group, each text's group, and the texts
+        that are in a group of their own whatever it says (longer than `n_words` words, or
+        a hash collision: a text belongs to its group only when its length, its tag and
+        every word equal its first's)."""
+        length = b - a
+        words = self._words
+        digest = length.astype(np.uint64)
+        keys = [] if tag is None else [tag.astype(np.uint64)]
+        if tag is not None:
+            digest = digest + keys[0] * _MIX[-1]
+        for w in range(n_words):
+            key = words[a + 8 * w] & _LOW_BYTES[np.clip(length - 8 * w, 0, 8)]
+            keys.append(key)
+            digest = digest + key * _MIX[w]
+        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+        rep = first[inverse]
+        alone = (length > 8 * n_words) | (length != length[rep])
+        for key in keys:
+            alone |= key != key[rep]
+        return first, inverse, alone
 
     def _parse_run(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """`_parse_texts` without the grouping: every text gathered into one run for strtod."""
@@ -569,6 +566,28 @@ class BulkReader:
                 return parsed
         raw = self._raw  # find the texts at fault, one by one
         return np.array([_grammar_float(raw[x:y]) for x, y in zip(a.tolist(), b.tolist())], np.float64)
+
+    def _ints_of(self, plan: _Plan, begin: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The int values of blocks (their texts' spans, a column per int row) as floats,
+        and whether each block's every text reads as an int in its row's range. Each
+        distinct text of a row is read and checked once."""
+        width = len(plan.int_rows)
+        a, b = begin.ravel(), end.ravel()
+        row = np.tile(np.arange(width), len(begin))
+        if len(a) >= 256:
+            first, inverse, alone = self._group(a, b, 4, row)
+            odd = np.flatnonzero(alone)
+            reps = np.concatenate([first, odd])  # the texts read: one a group, the odd ones
+            inverse[odd] = len(first) + np.arange(len(odd))
+        else:
+            reps, inverse = np.arange(len(a)), np.arange(len(a))
+        text, cache = self._text, self._ints
+        read = [cache[t] if t in cache else self._int(t)
+                for t in [text[x:y] for x, y in zip(a[reps].tolist(), b[reps].tolist())]]
+        fits = np.array([v is not None and plan.int_ranges[r][0] <= v <= plan.int_ranges[r][1]
+                         for v, r in zip(read, row[reps].tolist())], bool)
+        values = np.array([float(v) if v is not None else 0.0 for v in read], np.float64)
+        return values[inverse].reshape(-1, width), fits[inverse].reshape(-1, width).all(axis=1)
 
     def _int(self, text: str) -> int | None:
         value = parse_int(text)
