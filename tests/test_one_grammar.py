@@ -278,3 +278,18 @@ def test_grouped_texts_read_as_each_alone():
     alone = np.array([reader._parse_run(np.array([s]), np.array([e]))[0] for s, e in zip(starts, ends)])
     assert len(texts) >= 256
     assert grouped.tobytes() == alone.tobytes()
+
+
+def test_a_signalling_nan_in_a_vertex_is_said_without_a_python_warning():
+    import warnings
+
+    lines = HALL_TEXT.split("\n")
+    i = next(k for k, l in enumerate(lines) if l.startswith("ACL1 vtx "))
+    parts = lines[i].split(" ")
+    parts[4] = "7f800001"  # x: a signalling NaN
+    lines[i] = " ".join(parts)
+    text = "\n".join(lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fast, slow = read(text, True), read(text, False)
+    assert fast == slow and '"non-finite"' in fast

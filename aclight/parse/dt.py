@@ -586,7 +586,7 @@ class BulkReader:
                 for t in [text[x:y] for x, y in zip(a[reps].tolist(), b[reps].tolist())]]
         fits = np.array([v is not None and plan.int_ranges[r][0] <= v <= plan.int_ranges[r][1]
                          for v, r in zip(read, row[reps].tolist())], bool)
-        values = np.array([float(v) if v is not None else 0.0 for v in read], np.float64)
+        values = np.array([float(v) if f else 0.0 for v, f in zip(read, fits.tolist())], np.float64)
         return values[inverse].reshape(-1, width), fits[inverse].reshape(-1, width).all(axis=1)
 
     def _int(self, text: str) -> int | None:

@@ -690,7 +690,8 @@ class CaptureParser:
                 (missing_v, cb.vertex_seen, "vertices"), (missing_t, cb.triangle_seen, "triangles")) if n.size]
             msg = f"{label}: {' and '.join(parts)} missing from the dump"
             self._say(cb.line, "error", "missing-field", msg)
-        floats = cb.vertices[:, :6].copy().view(np.float32).astype(np.float64)
+        with np.errstate(invalid="ignore"):  # a signalling NaN is widened quietly, then said
+            floats = cb.vertices[:, :6].copy().view(np.float32).astype(np.float64)
         bad = ~np.isfinite(floats).all(axis=1) & cb.vertex_seen
         if bad.any():
             msg = f"{label}: vertices {_ranges(np.flatnonzero(bad))} carry NaN or infinity"
