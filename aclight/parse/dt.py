@@ -326,6 +326,7 @@ class BulkReader:
         self._newlines: np.ndarray | None = None
         self._words: np.ndarray | None = None
         self._raw = b""
+        self._pool: np.ndarray | None = None
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
 
@@ -335,12 +336,20 @@ class BulkReader:
         self._buf = self._newlines = None
 
     def _prepare(self) -> None:
-        # zeros past the end: a key read past a short last line meets bytes no key has
-        raw = self._raw = self._text.encode("ascii") + bytes(_PAD)
-        self._buf = np.frombuffer(raw, np.uint8)
+        raw = self._raw = self._text.encode("ascii")
+        # The bytes go into one buffer kept from chunk to chunk (a fresh one a chunk costs
+        # its page faults), with zeros past the end: a key read past a short last line
+        # meets bytes no key has.
+        size = len(raw) + _PAD
+        if self._pool is None or len(self._pool) < size:
+            self._pool = np.zeros(max(size, 2 * len(self._pool) if self._pool is not None else size), np.uint8)
+        pool = self._pool
+        pool[: len(raw)] = np.frombuffer(raw, np.uint8)
+        pool[len(raw) : size] = 0
+        self._buf = pool[:size]
         self._newlines = np.flatnonzero(self._buf == 10)
         # the 8 bytes from every offset, as one little-endian word: keys compare 8 at once
-        self._words = np.ndarray((len(raw) - 7,), "<u8", raw, 0, (1,))
+        self._words = np.ndarray((size - 7,), "<u8", pool, 0, (1,))
 
     def pieces(self) -> tuple[list, list, list, list] | None:
         """The chunk cut as ``stream._PIECE`` cuts it, in numpy steps: (kind, start, end,
