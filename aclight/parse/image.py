@@ -108,8 +108,8 @@ class MemoryImage:
         self.has_printed = False  # any word known only as printed text (dt, df)
         # Raw records held back: (first word, big-endian bytes as printed, line) ...
         self._pending: list[tuple[int, bytes, int]] = []
-        # ... and runs decoded together: (first words, lengths, dwords, line per record).
-        self._runs: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        # ... and records decoded together: (run, first record, past the last).
+        self._runs: list[tuple[RecordRun, int, int]] = []
         # dt blocks read in bulk, written in one step when the image is next read or
         # written word by word: (first word, plan, values, first line).
         self._blocks: list[tuple[int, object, list, int]] = []
@@ -181,13 +181,14 @@ class MemoryImage:
         self, addresses: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray
     ) -> None:
         """Many records at once: record k holds lengths[k] dwords from addresses[k]."""
-        rel = addresses.astype(np.int64) - layouts.WORLD_LIGHTS_ADDRESS
-        keep = (rel % 4 == 0) & (rel < 4 * WORDS) & (rel + 4 * lengths > 0)
-        if not keep.all():
-            words = words[np.repeat(keep, lengths)]
-            rel, lengths, lines = rel[keep], lengths[keep], lines[keep]
-        if len(rel):
-            self._runs.append((rel // 4, lengths, words, lines))
+        run, kept = RecordRun.of(addresses, lengths, words, lines)
+        self.put_records(run, 0, kept[-1])
+
+    def put_records(self, run: RecordRun, lo: int, hi: int) -> None:
+        """Records lo to hi of `run` (decoded with the records of other hits): the image
+        keeps only the range, and the batch's words are gathered in one step."""
+        if hi > lo:
+            self._runs.append((run, lo, hi))
             self.touched = True
 
     def put_printed(
@@ -235,6 +236,49 @@ class MemoryImage:
             self.put_garbage(index, text, line)
             self.state[index] = OUT_OF_RANGE
             self.out_of_range[index] = kind
+
+
+class RecordRun:
+    """Raw records decoded together, kept only where they touch world_lights: record k holds
+    ``lengths[k]`` dwords from word ``first[k]`` of the struct, its dwords being
+    ``word_at[k]:word_at[k + 1]`` of `words`, each with the word it lands on (`local`) and
+    its line. A run of a scripted capture holds the records of many hits; each image keeps
+    the range of records that are its own, so a batch gathers its words in a few slices."""
+
+    __slots__ = ("first", "lengths", "words", "local", "lines", "word_at")
+
+    def __init__(self, first: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray) -> None:
+        self.first = first
+        self.lengths = lengths
+        self.words = words
+        word_at = np.zeros(len(first) + 1, np.int64)
+        np.cumsum(lengths, out=word_at[1:])
+        self.word_at = word_at.tolist()
+        # int32 halves the memory traffic; every record kept starts within 64 words of
+        # the struct, so the words fit.
+        self.local = np.repeat((first - word_at[:-1]).astype(np.int32), lengths) + np.arange(
+            len(words), dtype=np.int32
+        )
+        self.lines = np.repeat(lines.astype(np.int32), lengths)
+
+    def __len__(self) -> int:
+        return len(self.first)
+
+    @staticmethod
+    def of(addresses: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray) -> tuple[RecordRun, list[int]]:
+        """The run of the records that touch world_lights (at a dword boundary, starting
+        before its end and ending past its start), and for each k, how many of records
+        0..k-1 were kept (so a range of records maps to a range of the run)."""
+        rel = addresses.astype(np.int64) - layouts.WORLD_LIGHTS_ADDRESS
+        lengths = lengths.astype(np.int64)
+        keep = (rel % 4 == 0) & (rel < 4 * WORDS) & (rel + 4 * lengths > 0)
+        if keep.all():
+            kept = list(range(len(rel) + 1))
+        else:
+            kept = [0] + np.cumsum(keep).tolist()
+            words = words[np.repeat(keep, lengths)]
+            rel, lengths, lines = rel[keep], lengths[keep], lines[keep]
+        return RecordRun(rel // 4, lengths, words, lines), kept
 
 
 @dataclass
@@ -398,31 +442,43 @@ class _Reader:
 def _flush(images: list[MemoryImage], state, bits, line) -> None:
     """Write every image's pending raw dwords into the stacked arrays, in one step; a later
     dump of a word replaces an earlier one."""
-    runs = []
+    pieces: list[tuple[RecordRun, int, int, int]] = []
     for b, img in enumerate(images):
         if img._pending:
             p, img._pending = img._pending, []
-            img._runs.append((
+            img._runs.append((RecordRun(
                 np.array([x[0] for x in p], np.int64),
                 np.array([len(x[1]) // 4 for x in p], np.int64),
                 np.frombuffer(b"".join(x[1] for x in p), ">u4").astype(np.uint32),
                 np.array([x[2] for x in p], np.int32),
-            ))
-        runs += [(b, *run) for run in img._runs]
+            ), 0, len(p)))
+        pieces += [(run, lo, hi, b) for run, lo, hi in img._runs]
         img._runs = []
-    if not runs:
+    if not pieces:
         return
-    local_starts = np.concatenate([r[1] for r in runs])
-    lengths = np.concatenate([r[2] for r in runs])
-    words = np.concatenate([r[3] for r in runs])
-    row_base = np.concatenate([np.full(len(r[1]), r[0] * WORDS) for r in runs])
-    lines = np.repeat(np.concatenate([r[4] for r in runs]).astype(np.int32), lengths)
-    offsets = np.cumsum(lengths) - lengths
-    # int32 halves the memory traffic; a batch holds at most MAX_BATCH hits of WORDS words.
-    local = np.repeat((local_starts - offsets).astype(np.int32), lengths) + np.arange(
-        len(words), dtype=np.int32
+    # The records of consecutive hits lie side by side in their run: one slice for each
+    # stretch, whichever hits it spans.
+    stretches: list[list] = []
+    for run, lo, hi, _ in pieces:
+        if stretches and stretches[-1][0] is run and stretches[-1][2] == lo:
+            stretches[-1][2] = hi
+        else:
+            stretches.append([run, lo, hi])
+
+    def gather(name: str, by_word: bool):
+        parts = []
+        for run, lo, hi in stretches:
+            a, z = (run.word_at[lo], run.word_at[hi]) if by_word else (lo, hi)
+            parts.append(getattr(run, name)[a:z])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    local_starts, lengths = gather("first", False), gather("lengths", False)
+    words, lines, local = gather("words", True), gather("lines", True), gather("local", True)
+    base = np.array([b * WORDS for _, _, _, b in pieces], np.int64)
+    row_base = np.repeat(base, [hi - lo for _, lo, hi, _ in pieces])
+    index = local + np.repeat(
+        base.astype(np.int32), [run.word_at[hi] - run.word_at[lo] for run, lo, hi, _ in pieces]
     )
-    index = local + np.repeat(row_base.astype(np.int32), lengths)
     keep = (local >= 0) & (local < WORDS)  # a record running past the struct's end
     starts = local_starts + row_base
     order = np.argsort(starts, kind="stable")

@@ -22,7 +22,7 @@ from ..errors import CaptureError, OnError
 from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement, Vertex, build
 from . import expr
 from .dt import BulkReader, DtDump
-from .image import MAX_BATCH, MemoryImage, WorldState, decode_batch
+from .image import MAX_BATCH, MemoryImage, RecordRun, WorldState, decode_batch
 from .text import cut, excerpt
 from .values import f32_from_bits, fits_f32, parse_address, parse_float
 
@@ -436,16 +436,12 @@ class CaptureParser:
             where = np.flatnonzero(is_mem)
         else:
             where = np.arange(n_lines)
-        numbers = where + (line + 1)
-        word_at = np.concatenate(([0], np.cumsum(counts)))
+        run, kept = RecordRun.of(addresses, counts, words, where + (line + 1))
         done = 0
         for k, o in enumerate(other + [n_lines]):
-            upto = int(np.searchsorted(where, o))
+            upto = o - k  # the mem records before line o: the k other lines are not
             if upto > done:
-                self._frame.image.put_run(
-                    addresses[done:upto], counts[done:upto],
-                    words[word_at[done] : word_at[upto]], numbers[done:upto],
-                )
+                self._frame.image.put_records(run, kept[done], kept[upto])
                 done = upto
             if o < n_lines:
                 self._record(texts[k].removesuffix("\r"), line + 1 + o)
