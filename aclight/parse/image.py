@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -295,6 +295,8 @@ class LightColumns:
     I: np.ndarray  # (n, fields) every field as int
     S: np.ndarray  # (n, fields) what is known of each field
     L: np.ndarray  # (n, fields) line of each field
+    within: tuple | None = field(default=None, repr=False, compare=False)
+    """(columns, first row, past the last) when these are rows of larger columns."""
 
     def __len__(self) -> int:
         return len(self.slots)
@@ -307,16 +309,33 @@ class LightColumns:
     def rows(self, lo: int, hi: int) -> LightColumns:
         return LightColumns(
             self.list_name, self.slots[lo:hi], self.F[lo:hi], self.I[lo:hi], self.S[lo:hi],
-            self.L[lo:hi],
+            self.L[lo:hi], (self, lo, hi),
         )
 
     @staticmethod
     def concat(parts: list[LightColumns]) -> LightColumns:
-        """The rows of several column sets of one list, in order."""
+        """The rows of several column sets of one list, in order. Consecutive rows of the
+        same columns (the frames of one batch) are taken as one slice, not copied."""
         if len(parts) == 1:
             return parts[0]
+        joined: list[LightColumns] = []
+        spans: list[list] = []  # [columns, first row, past the last] or [part]
+        for p in parts:
+            w = p.within
+            if w is not None and spans and len(spans[-1]) == 3 and spans[-1][0] is w[0] and spans[-1][2] == w[1]:
+                spans[-1][2] = w[2]
+            else:
+                spans.append(list(w) if w is not None else [p])
+        for span in spans:
+            if len(span) == 1:
+                joined.append(span[0])
+            else:
+                whole, lo, hi = span
+                joined.append(whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi))
+        if len(joined) == 1:
+            return joined[0]
         return LightColumns(
-            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in parts]) for a in "slots F I S L".split())
+            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in joined]) for a in "slots F I S L".split())
         )
 
     def take(self, rows: np.ndarray) -> LightColumns:
@@ -476,25 +495,27 @@ def _flush(images: list[MemoryImage], state, bits, line) -> None:
     words, lines, local = gather("words", True), gather("lines", True), gather("local", True)
     base = np.array([b * WORDS for _, _, _, b in pieces], np.int64)
     row_base = np.repeat(base, [hi - lo for _, lo, hi, _ in pieces])
-    index = local + np.repeat(
-        base.astype(np.int32), [run.word_at[hi] - run.word_at[lo] for run, lo, hi, _ in pieces]
+    # a platform-sized index: numpy scatters with it without converting it each time
+    index = local.astype(np.intp) + np.repeat(
+        base, [run.word_at[hi] - run.word_at[lo] for run, lo, hi, _ in pieces]
     )
-    keep = (local >= 0) & (local < WORDS)  # a record running past the struct's end
     starts = local_starts + row_base
+    inside = bool((local_starts >= 0).all() and (local_starts + lengths <= WORDS).all())
+    keep = None if inside else (local >= 0) & (local < WORDS)  # a record running past the struct's end
     order = np.argsort(starts, kind="stable")
     if len(starts) > 1 and ((starts + lengths)[order][:-1] > starts[order][1:]).any():
         # Overlapping dumps of one hit: keep each word's last occurrence.
         _, last = np.unique(index[::-1], return_index=True)
         chosen = np.zeros(len(index), bool)
         chosen[len(index) - 1 - last] = True
-        keep &= chosen
-    if not keep.all():
+        keep = chosen if keep is None else keep & chosen
+    if keep is not None and not keep.all():
         index, words, lines, local = index[keep], words[keep], lines[keep], local[keep]
     state.reshape(-1)[index] = EXACT
     bits.reshape(-1)[index] = words
     line.reshape(-1)[index] = lines
-    special = _FLOAT_WORD[local] & ((words & 0x7F800000) == 0x7F800000)
-    for k in np.flatnonzero(special).tolist():
+    maybe = np.flatnonzero((words & 0x7F800000) == 0x7F800000)  # NaN or infinity as a float
+    for k in maybe[_FLOAT_WORD[local[maybe]]].tolist():
         img = images[int(index[k]) // WORDS]
         img.nonfinite.append((int(local[k]), int(lines[k]), f"0x{int(words[k]):08x}"))
 
@@ -592,28 +613,40 @@ def decode_batch(
     per_frame: list[dict[str, LightColumns]] = [{} for _ in images]
     fallback: list[list[Light]] = [[] for _ in images]
     batch_columns: dict[str, LightColumns] = {}
-    decoded_slots: list[dict[str, np.ndarray]] = [{} for _ in images]
+    decoded_slots: list[tuple[list[int], dict[int, np.ndarray]]] = []  # per list
+
+    def slots_of(b: int) -> dict[str, np.ndarray]:
+        """The slots decoded as lights of frame b, per list."""
+        return {
+            name: dumped[b] if b in dumped else np.arange(sizes[b])
+            for (name, *_), (sizes, dumped) in zip(_LISTS, decoded_slots)
+        }
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
         counts = [h[4 + k] for h in headers]
         slot_state = state[:, first : first + capacity * _LIGHT_WORDS].reshape(
             n, capacity, _LIGHT_WORDS
         )[:, :, _ALL_WORDS]
         present = (slot_state != NONE).any(axis=2)  # (n, capacity)
-        frame_of, slot_of = [], []
+        sizes = []  # slots 0..size-1 of a frame whose count is known
+        dumped = {}  # the slots dumped of a frame whose count is not
         for b, count in enumerate(counts):
             if count is None:
-                slots = np.flatnonzero(present[b])
+                dumped[b] = np.flatnonzero(present[b])
+                sizes.append(len(dumped[b]))
             else:
                 if not 0 <= count <= capacity:
                     at = int(line[b, count_word]) or None
                     msg = f"num_{list_name}_lights is {count}: the client has {capacity} slots"
                     report(_diag(at, "error", "bad-count", msg, None))
-                slots = np.arange(max(0, min(count, capacity)))
-            decoded_slots[b][list_name] = slots
-            frame_of.append(np.full(len(slots), b))
-            slot_of.append(slots)
-        frame_of = np.concatenate(frame_of).astype(np.int64)
-        slot_of = np.concatenate(slot_of).astype(np.int64)
+                sizes.append(max(0, min(count, capacity)))
+        decoded_slots.append((sizes, dumped))
+        total = sum(sizes)
+        frame_of = np.repeat(np.arange(n, dtype=np.int64), sizes)
+        slot_of = np.arange(total, dtype=np.int64) - np.repeat(
+            np.cumsum(sizes, dtype=np.int64) - sizes, sizes
+        )
+        for b, slots in dumped.items():
+            slot_of[frame_of == b] = slots
         if not len(slot_of):
             continue
         W = (frame_of * WORDS + first + slot_of * _LIGHT_WORDS)[:, None] + _ALL_WORDS
@@ -631,9 +664,13 @@ def decode_batch(
             & (kind <= 2)
             & present[frame_of, slot_of]
         )
-        cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
+        if plain.all():  # the usual case: no light with a problem, nothing to copy
+            cols = LightColumns(list_name, slot_of, F, I, S, L)
+            bounds = np.searchsorted(frame_of, np.arange(n + 1))
+        else:
+            cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
+            bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         batch_columns[list_name] = cols
-        bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         for b in range(n):
             lo, hi = int(bounds[b]), int(bounds[b + 1])
             if hi > lo:
@@ -654,9 +691,9 @@ def decode_batch(
     out = []
     for b, img in enumerate(images):
         if img.nonfinite:
-            _report_nonfinite(img, decoded_slots[b], report)
+            _report_nonfinite(img, slots_of(b), report)
         if img.bad_words:
-            _report_overridden(img, decoded_slots[b], report)
+            _report_overridden(img, slots_of(b), report)
         head = headers[b]
         out.append(
             WorldState(
@@ -666,7 +703,7 @@ def decode_batch(
                 sunlight_valid=head[3],
                 num_static_lights=head[4],
                 num_dynamic_lights=head[5],
-                columns=[per_frame[b][name] for name, *_ in _LISTS if name in per_frame[b]],
+                columns=list(per_frame[b].values()),  # static, then dynamic: the order of _LISTS
                 fallback=fallback[b],
             )
         )

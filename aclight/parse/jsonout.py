@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TextIO
 
 import numpy as np
 
-from .image import LightColumns, light_records
+from .image import _FLOAT_COLS, _INT_COLS, LightColumns, light_records
 from .stream import FrameData
 from .values import spell_nonfinite
 
@@ -27,6 +28,8 @@ _LIST_ORDER = {"static": 0, "dynamic": 1}
 _HASH_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
 """Odd multipliers of a row hash (fixed, so output never depends on a run: the hash only
 groups rows; equal texts are decided by comparing every byte)."""
+_PACK9 = struct.Struct("<9d").pack
+_FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
 
@@ -48,6 +51,7 @@ class JsonWriter:
     _open: bool = False
     _templates: dict[bytes, tuple[str, str]] = field(default_factory=dict)
     _last: list[tuple[str, int]] = field(default_factory=list)
+    _headers: dict[tuple, str] = field(default_factory=dict)
 
     def start(self, encoding: str) -> None:
         if not self._open:
@@ -62,15 +66,14 @@ class JsonWriter:
         if not frames:
             return
         self.start(encoding)
-        texts = self._batch_lights(frames)
-        for frame, lights in zip(frames, texts):
-            text = self.frame_json(frame, lights)
+        for frame, (lights, count) in zip(frames, self._batch_lights(frames)):
+            text = self._frame_text(frame, lights)
             if self.frame is not None and self.frame < 0:
                 # counted from the end: only the last -frame frames are kept until the end
-                self._last.append((text, len(lights)))
+                self._last.append((text, count))
                 del self._last[: max(0, len(self._last) + self.frame)]
                 continue
-            self._write_frame(text, len(lights))
+            self._write_frame(text, count)
 
     def _write_frame(self, text: str, lights: int) -> None:
         if self.frames_written:
@@ -88,39 +91,83 @@ class JsonWriter:
 
     # -- one frame -------------------------------------------------------------------------
     def frame_json(self, frame: FrameData, lights: list[str]) -> str:
-        head = frame.header()
-        cells = ",".join(c.model_dump_json() for c in frame.cells)
-        slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
+        return self._frame_text(frame, ",".join(lights))
+
+    def _frame_text(self, frame: FrameData, lights: str) -> str:
+        """The frame's JSON around the JSON of its lights (joined by commas)."""
+        cells = ",".join(c.model_dump_json() for c in frame.cells) if frame.cells else ""
+        slots = ",".join(s.model_dump_json() for s in frame.hardware_slots) if frame.hardware_slots else ""
         return (
-            _DUMPS(_finite(head))[:-1]
-            + f',"lights":[{",".join(lights)}],"cells":[{cells}],"hardware_slots":[{slots}]}}'
+            f"{self._header(frame)},\"lights\":[{lights}],\"cells\":[{cells}],"
+            f"\"hardware_slots\":[{slots}]}}"
         )
 
-    def _batch_lights(self, frames: list[FrameData]) -> list[list[str]]:
-        """The JSON of every light of each frame, in the models' order: the plain lights of
-        a whole batch formatted in one pass per list, lights with a problem by pydantic."""
-        per_frame: list[list[tuple[int, int, str]]] = [[] for _ in frames]
+    def _header(self, frame: FrameData) -> str:
+        """The frame's fields before its lights as JSON, without the closing brace. Hits
+        repeat the same world header, so its text after the index and line is remembered,
+        keyed by the exact bits of its floats (0.0 and -0.0 print apart)."""
+        w = frame.world
+        key = None
+        if w is None:
+            key = (frame.trigger,)
+        elif w.ambient_color is not None and w.sunlight_color is not None and w.sunlight is not None:
+            try:
+                floats = _PACK9(*w.ambient_color, *w.sunlight_color, *w.sunlight)
+            except struct.error:
+                floats = None
+            if floats is not None:
+                key = (frame.trigger, floats, w.sunlight_valid, w.num_static_lights, w.num_dynamic_lights)
+        rest = self._headers.get(key) if key is not None else None
+        if rest is None:
+            head = frame.header()
+            text = _DUMPS(_finite(head))[:-1]
+            if key is None or type(head["index"]) is not int or type(head["line"]) is not int:
+                return text
+            lead = f'{{"index":{head["index"]},"line":{head["line"]},'
+            if not text.startswith(lead):
+                return text
+            if len(self._headers) >= _TEMPLATE_CACHE:
+                self._headers.clear()
+            rest = self._headers[key] = text[len(lead):]
+        return f'{{"index":{frame.index},"line":{frame.line},{rest}'
+
+    def _batch_lights(self, frames: list[FrameData]) -> list[tuple[str, int]]:
+        """The JSON of every light of each frame, joined, in the models' order, and how many
+        lights: the plain lights of a whole batch formatted in one pass per list, lights
+        with a problem by pydantic. Each list's columns hold a frame's lights by slot, so
+        a frame with no light of a problem needs no sort: static, then dynamic."""
         by_list: dict[str, list[tuple[int, LightColumns]]] = {}
         for k, frame in enumerate(frames):
-            if frame.world is None:
-                continue
-            for cols in frame.world.columns:
-                by_list.setdefault(cols.list_name, []).append((k, cols))
-            per_frame[k].extend(
-                (_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in frame.world.fallback
-            )
-        for list_name, parts in by_list.items():
-            order = _LIST_ORDER[list_name]
-            joined = LightColumns.concat([c for _, c in parts])
-            texts = iter(self._columns_json(joined))
+            if frame.world is not None:
+                for cols in frame.world.columns:
+                    by_list.setdefault(cols.list_name, []).append((k, cols))
+        per_frame: list[list[tuple[str, list[str], LightColumns]]] = [[] for _ in frames]
+        for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
+            parts = by_list[list_name]
+            texts = self._columns_json(LightColumns.concat([c for _, c in parts]))
+            at = 0
             for k, cols in parts:
-                per_frame[k].extend((order, slot, next(texts)) for slot in cols.slots.tolist())
+                n = len(cols)
+                per_frame[k].append((list_name, texts[at : at + n], cols))
+                at += n
         out = []
         for k, frame in enumerate(frames):
-            texts = per_frame[k]
-            if frame.world is not None and frame.world.fallback or len(by_list) > 1:
-                texts.sort(key=lambda t: (t[0], t[1]))
-            out.append([t[2] for t in texts])
+            runs = per_frame[k]
+            fallback = frame.world.fallback if frame.world is not None else None
+            if fallback:
+                items = [(_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in fallback]
+                for list_name, texts, cols in runs:
+                    order = _LIST_ORDER[list_name]
+                    items.extend(zip([order] * len(texts), cols.slots.tolist(), texts))
+                items.sort(key=lambda t: (t[0], t[1]))
+                out.append((",".join(t[2] for t in items), len(items)))
+            elif len(runs) == 1:
+                out.append((",".join(runs[0][1]), len(runs[0][1])))
+            elif runs:
+                texts = [t for _, ts, _ in runs for t in ts]
+                out.append((",".join(texts), len(texts)))
+            else:
+                out.append(("", 0))
         return out
 
     def _columns_json(self, cols: LightColumns) -> list[str]:
@@ -128,22 +175,18 @@ class JsonWriter:
         n = len(cols)
         if n == 0:
             return []
-        key = np.ascontiguousarray(np.concatenate(
-            [
-                cols.slots.astype("<i8").reshape(n, 1).view(np.uint8),
-                np.ascontiguousarray(cols.F).view(np.uint8),
-                np.ascontiguousarray(cols.I).view(np.uint8),
-                np.ascontiguousarray(cols.S).view(np.uint8),
-            ],
-            axis=1,
-        ))
-        # Rows are grouped by a hash of their bytes, then every row is compared with its
+        # What a light's text depends on, as 64-bit lanes: its slot, the float fields as
+        # floats, the others as ints, and what is known of each field (the line is put in
+        # afterwards).
+        nf, ni, ns = len(_FLOAT_INDEX), len(_INT_COLS), cols.S.shape[1]
+        lanes = np.zeros((n, 1 + nf + ni + -(-ns // 8)), np.uint64)
+        lanes[:, 0] = cols.slots
+        lanes[:, 1 : 1 + nf] = cols.F.view(np.uint64)[:, _FLOAT_INDEX]
+        lanes[:, 1 + nf : 1 + nf + ni] = cols.I.view(np.uint64)[:, _INT_COLS]
+        lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
+        # Rows are grouped by a hash of their lanes, then every row is compared with its
         # group's first in full: two distinct lights never share a text.
-        width = -(-key.shape[1] // 8) * 8
-        padded = np.zeros((n, width), np.uint8)
-        padded[:, : key.shape[1]] = key
-        lanes = padded.view("<u8")
-        digest = (lanes * np.resize(_HASH_WEIGHTS, lanes.shape[1])).sum(axis=1, dtype=np.uint64)
+        digest = lanes @ np.resize(_HASH_WEIGHTS, lanes.shape[1])  # wraps around: a hash
         _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
         inverse = inverse.ravel()
         same = (lanes == lanes[first[inverse]]).all(axis=1)
@@ -151,7 +194,7 @@ class JsonWriter:
             odd = np.flatnonzero(~same)
             inverse[odd] = len(first) + np.arange(len(odd))
             first = np.concatenate([first, odd])
-        keys = [padded[f].tobytes() for f in first.tolist()]
+        keys = [lanes[f].tobytes() for f in first.tolist()]
         missing = [k for k, b in enumerate(keys) if b not in self._templates]
         if missing:
             if len(self._templates) + len(missing) > _TEMPLATE_CACHE:
@@ -160,10 +203,10 @@ class JsonWriter:
             for k, record in zip(missing, records):
                 self._templates[keys[k]] = _split_at_line(record)
         templates = [self._templates[b] for b in keys]
+        pre = [t[0] for t in templates]
+        post = [t[1] for t in templates]
         lines = cols.lines().tolist()
-        return [
-            f"{templates[u][0]}{line}{templates[u][1]}" for u, line in zip(inverse.tolist(), lines)
-        ]
+        return [f"{pre[u]}{line}{post[u]}" for u, line in zip(inverse.tolist(), lines)]
 
 
 def _split_at_line(record: dict) -> tuple[str, str]:
