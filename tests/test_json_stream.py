@@ -131,3 +131,29 @@ def test_a_negative_frame_counts_from_the_end_in_the_json_too():
         doc = json.loads(runner.invoke(app, ["parse", "--json", "--frame", str(k), hall]).stdout)
         assert doc["frames"] == [full[k]]
     assert runner.invoke(app, ["parse", "--json", "--frame", str(-len(full) - 1), hall]).exit_code == 2
+
+
+def test_headers_apart_only_in_the_sign_of_a_zero_are_not_confused():
+    # 0.0 == -0.0, yet they print apart: a header remembered by value would print one
+    # frame's ambient colour for the other
+    a, b = world_records(ambient=0.0), world_records(ambient=-0.0)
+    assert a != b
+    data = (a + b + a).encode()
+    text = streamed(data)
+    ambient = [f["ambient_color"] for f in json.loads(text)["frames"]]
+    assert [[str(x) for x in c] for c in ambient] == [["0.0"] * 3, ["-0.0"] * 3, ["0.0"] * 3]
+    assert json.loads(text) == json.loads(read_text(data).model_dump_json())
+
+
+def test_many_hits_stream_as_the_models_say(monkeypatch):
+    # hits across several chunks and batches, some with a light of a problem (the
+    # careful path) among plain ones: the streamed lights keep the models' order
+    import aclight.parse as parse_module
+    from test_one_grammar import many_hits
+
+    monkeypatch.setattr(parse_module, "CHUNK_BYTES", 1 << 14)
+    data = many_hits().encode()
+    doc = json.loads(streamed(data))
+    jsonschema.validate(doc, SCHEMA)
+    assert doc == json.loads(read_text(data).model_dump_json())
+    assert len(doc["frames"]) > 2 * 128

@@ -203,3 +203,43 @@ def test_a_long_line_of_non_hex_bytes_cannot_pass_for_a_record(monkeypatch):
     one = read_records(text, monkeypatch, True)
     assert one == read_records(text, monkeypatch, False)
     assert "not-a-number" in one or "bad-record" in one
+
+
+def many_hits() -> str:
+    """Hits enough for several batches, each with something of its own: records dumped
+    twice (the later wins), records outside world_lights or running past its end, NaN in
+    a light, a count the dumps do not reach, a hit that holds nothing."""
+    from conftest import STATIC0, WORLD, mem_records
+
+    end = WORLD + 4 * 3995
+    hits = []
+    for k in range(300):
+        hit = world_records(n_static=1 + k % 3, n_dynamic=k % 2, ambient=0.25 * (k % 4))
+        lines = hit.split("\n")
+        if k % 7 == 0:  # a light's record printed twice, the second time with other words
+            i = next(j for j, l in enumerate(lines) if l.startswith(f"ACL1 mem {STATIC0:08x}"))
+            lines.insert(i + 1, lines[i].replace("41200000", "41300000"))
+        if k % 11 == 0:
+            lines.insert(1, mem_records(WORLD - 0x1000, [1, 2, 3]).strip())  # before the struct
+            lines.insert(1, mem_records(end - 8, [5, 6, 7, 8]).strip())  # past its end
+        if k % 13 == 0:
+            lines.insert(-2, mem_records(STATIC0 + 0x5C, [0x7FC00000]).strip())  # a NaN
+        if k % 17 == 0:
+            lines.insert(-2, mem_records(WORLD + 0x104, [5]).strip())  # more lights than dumped
+        if k % 19 == 0:
+            lines = ["ACL1 begin DrawEnvCell", "ACL1 end DrawEnvCell", ""]
+        hits.append("\n".join(lines))
+    return "".join(hits)
+
+
+def test_records_of_many_hits_read_alike_one_step_and_one_by_one(monkeypatch):
+    # small chunks, so hits straddle them and batches hold the records of several runs
+    import aclight.parse as parse_module
+
+    monkeypatch.setattr(parse_module, "CHUNK_BYTES", 1 << 14)
+    text = many_hits()
+    assert len(text) > 8 * (1 << 14)
+    one = read_records(text, monkeypatch, True)
+    assert one == read_records(text, monkeypatch, False)
+    for code in ("non-finite", "missing-slot"):
+        assert code in one
