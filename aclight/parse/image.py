@@ -314,11 +314,20 @@ class LightColumns:
 
     @staticmethod
     def concat(parts: list[LightColumns]) -> LightColumns:
-        """The rows of several column sets of one list, in order. Consecutive rows of the
-        same columns (the frames of one batch) are taken as one slice, not copied."""
+        """The rows of several column sets of one list, in order."""
+        joined = LightColumns.spans(parts)
+        if len(joined) == 1:
+            return joined[0]
+        return LightColumns(
+            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in joined]) for a in "slots F I S L".split())
+        )
+
+    @staticmethod
+    def spans(parts: list[LightColumns]) -> list[LightColumns]:
+        """The same rows in fewer sets: consecutive rows of the same columns (the frames of
+        one batch) taken as one slice, not copied."""
         if len(parts) == 1:
-            return parts[0]
-        joined: list[LightColumns] = []
+            return parts
         spans: list[list] = []  # [columns, first row, past the last] or [part]
         for p in parts:
             w = p.within
@@ -326,17 +335,14 @@ class LightColumns:
                 spans[-1][2] = w[2]
             else:
                 spans.append(list(w) if w is not None else [p])
+        out = []
         for span in spans:
             if len(span) == 1:
-                joined.append(span[0])
+                out.append(span[0])
             else:
                 whole, lo, hi = span
-                joined.append(whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi))
-        if len(joined) == 1:
-            return joined[0]
-        return LightColumns(
-            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in joined]) for a in "slots F I S L".split())
-        )
+                out.append(whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi))
+        return out
 
     def take(self, rows: np.ndarray) -> LightColumns:
         return LightColumns(

@@ -144,7 +144,9 @@ class JsonWriter:
         per_frame: list[list[tuple[str, list[str], LightColumns]]] = [[] for _ in frames]
         for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
             parts = by_list[list_name]
-            texts = self._columns_json(LightColumns.concat([c for _, c in parts]))
+            texts = []
+            for cols in LightColumns.spans([c for _, c in parts]):
+                texts += self._columns_json(cols)
             at = 0
             for k, cols in parts:
                 n = len(cols)
