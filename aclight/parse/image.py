@@ -387,6 +387,8 @@ _REQUIRED_COLS = np.array(
     [n not in _OPTIONAL for n, _, _ in _LIGHT_FIELDS] + [False] * len(_D3D_FIELDS)
 )
 _COL = {name: j for j, (name, _, _) in enumerate(_LIGHT_FIELDS + _D3D_FIELDS)}
+_PLAIN_STATE = np.zeros(256, bool)
+_PLAIN_STATE[[EXACT, PRINTED, NONE]] = True  # the states a plain light's fields may have
 _D3D_COLS = np.array([_COL[n] for n, _, _ in _D3D_FIELDS])
 _INT_COLS = np.array([j for j, k in enumerate(_KINDS) if k != "f32"])
 
@@ -662,14 +664,18 @@ def decode_batch(
         I[:, _INT_COLS] = ints_at(W[:, _INT_COLS])
         L = line.reshape(-1)[W]
         kind = I[:, _COL["info.type"]]
+        none = S == NONE
         plain = (
-            ((S == EXACT) | (S == PRINTED) | (S == NONE)).all(axis=1)
-            & ~((S == NONE) & _REQUIRED_COLS).any(axis=1)
-            & ~((S != NONE) & _FLOAT_COLS & ~np.isfinite(F)).any(axis=1)
+            _PLAIN_STATE[S].all(axis=1)
+            & ~(none & _REQUIRED_COLS).any(axis=1)
             & (kind >= 0)
             & (kind <= 2)
             & present[frame_of, slot_of]
         )
+        odd = ~np.isfinite(F)
+        odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
+        if odd.any():  # NaN or infinity in a captured float field
+            plain &= ~(odd & ~none).any(axis=1)
         if plain.all():  # the usual case: no light with a problem, nothing to copy
             cols = LightColumns(list_name, slot_of, F, I, S, L)
             bounds = np.searchsorted(frame_of, np.arange(n + 1))

@@ -207,8 +207,9 @@ class JsonWriter:
         templates = [self._templates[b] for b in keys]
         pre = [t[0] for t in templates]
         post = [t[1] for t in templates]
-        lines = cols.lines().tolist()
-        return [f"{pre[u]}{line}{post[u]}" for u, line in zip(inverse.tolist(), lines)]
+        at = inverse.tolist()
+        lines = map(str, cols.lines().tolist())
+        return list(map("".join, zip(map(pre.__getitem__, at), lines, map(post.__getitem__, at))))
 
 
 def _split_at_line(record: dict) -> tuple[str, str]:
