@@ -631,15 +631,17 @@ def decode_batch(
         }
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
         counts = [h[4 + k] for h in headers]
-        slot_state = state[:, first : first + capacity * _LIGHT_WORDS].reshape(
-            n, capacity, _LIGHT_WORDS
-        )[:, :, _ALL_WORDS]
-        present = (slot_state != NONE).any(axis=2)  # (n, capacity)
+
+        def dumped_slots(b: int) -> np.ndarray:
+            """The slots of frame b that hold any word of a light."""
+            words = state[b, first : first + capacity * _LIGHT_WORDS].reshape(capacity, _LIGHT_WORDS)
+            return np.flatnonzero((words[:, _ALL_WORDS] != NONE).any(axis=1))
+
         sizes = []  # slots 0..size-1 of a frame whose count is known
         dumped = {}  # the slots dumped of a frame whose count is not
         for b, count in enumerate(counts):
             if count is None:
-                dumped[b] = np.flatnonzero(present[b])
+                dumped[b] = dumped_slots(b)
                 sizes.append(len(dumped[b]))
             else:
                 if not 0 <= count <= capacity:
@@ -665,12 +667,13 @@ def decode_batch(
         L = line.reshape(-1)[W]
         kind = I[:, _COL["info.type"]]
         none = S == NONE
+        present = ~none.all(axis=1)  # the slot holds some word of the light
         plain = (
             _PLAIN_STATE[S].all(axis=1)
             & ~(none & _REQUIRED_COLS).any(axis=1)
             & (kind >= 0)
             & (kind <= 2)
-            & present[frame_of, slot_of]
+            & present
         )
         odd = ~np.isfinite(F)
         odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
@@ -690,7 +693,7 @@ def decode_batch(
         for row in np.flatnonzero(~plain).tolist():
             b, slot = int(frame_of[row]), int(slot_of[row])
             ref = LightRef.model_construct(list=list_name, index=slot)
-            if not present[b, slot]:
+            if not present[row]:
                 at = int(line[b, count_word]) or None
                 msg = (
                     f"{list_name} light {slot} missing: num_{list_name}_lights is {counts[b]}"

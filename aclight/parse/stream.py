@@ -672,8 +672,10 @@ def _decode_mem_records(block: str):
         return None
     tokens = counts + 1  # the address, then the dwords
     first = np.cumsum(tokens) - tokens
-    at = np.repeat(s + 9 - 9 * first, tokens) + 9 * np.arange(int(tokens.sum()))
-    if not (text[at - 1] == 32).all():
+    n_tokens = int(tokens.sum())
+    space = np.repeat(s + 8 - 9 * first, tokens)  # where the blank before each token is
+    space += np.arange(0, 9 * n_tokens, 9)
+    if not (text[space] == 32).all():
         return None
     # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
     # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
@@ -685,7 +687,7 @@ def _decode_mem_records(block: str):
         decoded = bytes.fromhex(raw.decode("ascii"))
     except ValueError:
         return None
-    if len(decoded) != 4 * len(at):
+    if len(decoded) != 4 * n_tokens:
         return None
     words = np.frombuffer(decoded, ">u4").astype(np.uint32)
     if _crosses_a_slot(words[first].astype(np.int64), counts):
