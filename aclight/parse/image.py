@@ -254,8 +254,8 @@ class RecordRun:
         word_at = np.zeros(len(first) + 1, np.int64)
         np.cumsum(lengths, out=word_at[1:])
         self.word_at = word_at.tolist()
-        # int32 halves the memory traffic; every record kept starts within 64 words of
-        # the struct, so the words fit.
+        # int32 halves the memory traffic; a record kept starts before the struct's end
+        # and ends past its start, so the word of each of its dwords is a small number.
         self.local = np.repeat((first - word_at[:-1]).astype(np.int32), lengths) + np.arange(
             len(words), dtype=np.int32
         )
