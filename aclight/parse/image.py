@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -108,8 +108,8 @@ class MemoryImage:
         self.has_printed = False  # any word known only as printed text (dt, df)
         # Raw records held back: (first word, big-endian bytes as printed, line) ...
         self._pending: list[tuple[int, bytes, int]] = []
-        # ... and runs decoded together: (first words, lengths, dwords, line per record).
-        self._runs: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        # ... and records decoded together: (run, first record, past the last).
+        self._runs: list[tuple[RecordRun, int, int]] = []
         # dt blocks read in bulk, written in one step when the image is next read or
         # written word by word: (first word, plan, values, first line).
         self._blocks: list[tuple[int, object, list, int]] = []
@@ -197,13 +197,14 @@ class MemoryImage:
         self, addresses: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray
     ) -> None:
         """Many records at once: record k holds lengths[k] dwords from addresses[k]."""
-        rel = addresses.astype(np.int64) - layouts.WORLD_LIGHTS_ADDRESS
-        keep = (rel % 4 == 0) & (rel < 4 * WORDS) & (rel + 4 * lengths > 0)
-        if not keep.all():
-            words = words[np.repeat(keep, lengths)]
-            rel, lengths, lines = rel[keep], lengths[keep], lines[keep]
-        if len(rel):
-            self._runs.append((rel // 4, lengths, words, lines))
+        run, kept = RecordRun.of(addresses, lengths, words, lines)
+        self.put_records(run, 0, kept[-1])
+
+    def put_records(self, run: RecordRun, lo: int, hi: int) -> None:
+        """Records lo to hi of `run` (decoded with the records of other hits): the image
+        keeps only the range, and the batch's words are gathered in one step."""
+        if hi > lo:
+            self._runs.append((run, lo, hi))
             self.touched = True
 
     def put_printed(
@@ -253,6 +254,49 @@ class MemoryImage:
             self.out_of_range[index] = kind
 
 
+class RecordRun:
+    """Raw records decoded together, kept only where they touch world_lights: record k holds
+    ``lengths[k]`` dwords from word ``first[k]`` of the struct, its dwords being
+    ``word_at[k]:word_at[k + 1]`` of `words`, each with the word it lands on (`local`) and
+    its line. A run of a scripted capture holds the records of many hits; each image keeps
+    the range of records that are its own, so a batch gathers its words in a few slices."""
+
+    __slots__ = ("first", "lengths", "words", "local", "lines", "word_at")
+
+    def __init__(self, first: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray) -> None:
+        self.first = first
+        self.lengths = lengths
+        self.words = words
+        word_at = np.zeros(len(first) + 1, np.int64)
+        np.cumsum(lengths, out=word_at[1:])
+        self.word_at = word_at.tolist()
+        # int32 halves the memory traffic; a record kept starts before the struct's end
+        # and ends past its start, so the word of each of its dwords is a small number.
+        self.local = np.repeat((first - word_at[:-1]).astype(np.int32), lengths) + np.arange(
+            len(words), dtype=np.int32
+        )
+        self.lines = np.repeat(lines.astype(np.int32), lengths)
+
+    def __len__(self) -> int:
+        return len(self.first)
+
+    @staticmethod
+    def of(addresses: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray) -> tuple[RecordRun, list[int]]:
+        """The run of the records that touch world_lights (at a dword boundary, starting
+        before its end and ending past its start), and for each k, how many of records
+        0..k-1 were kept (so a range of records maps to a range of the run)."""
+        rel = addresses.astype(np.int64) - layouts.WORLD_LIGHTS_ADDRESS
+        lengths = lengths.astype(np.int64)
+        keep = (rel % 4 == 0) & (rel < 4 * WORDS) & (rel + 4 * lengths > 0)
+        if keep.all():
+            kept = list(range(len(rel) + 1))
+        else:
+            kept = [0] + np.cumsum(keep).tolist()
+            words = words[np.repeat(keep, lengths)]
+            rel, lengths, lines = rel[keep], lengths[keep], lines[keep]
+        return RecordRun(rel // 4, lengths, words, lines), kept
+
+
 @dataclass
 class LightColumns:
     """Lights of one list whose every captured word is a plain number, as arrays.
@@ -267,6 +311,8 @@ class LightColumns:
     I: np.ndarray  # (n, fields) every field as int
     S: np.ndarray  # (n, fields) what is known of each field
     L: np.ndarray  # (n, fields) line of each field
+    within: tuple | None = field(default=None, repr=False, compare=False)
+    """(columns, first row, past the last) when these are rows of larger columns."""
 
     def __len__(self) -> int:
         return len(self.slots)
@@ -279,17 +325,40 @@ class LightColumns:
     def rows(self, lo: int, hi: int) -> LightColumns:
         return LightColumns(
             self.list_name, self.slots[lo:hi], self.F[lo:hi], self.I[lo:hi], self.S[lo:hi],
-            self.L[lo:hi],
+            self.L[lo:hi], (self, lo, hi),
         )
 
     @staticmethod
     def concat(parts: list[LightColumns]) -> LightColumns:
         """The rows of several column sets of one list, in order."""
-        if len(parts) == 1:
-            return parts[0]
+        joined = LightColumns.spans(parts)
+        if len(joined) == 1:
+            return joined[0]
         return LightColumns(
-            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in parts]) for a in "slots F I S L".split())
+            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in joined]) for a in "slots F I S L".split())
         )
+
+    @staticmethod
+    def spans(parts: list[LightColumns]) -> list[LightColumns]:
+        """The same rows in fewer sets: consecutive rows of the same columns (the frames of
+        one batch) taken as one slice, not copied."""
+        if len(parts) == 1:
+            return parts
+        spans: list[list] = []  # [columns, first row, past the last] or [part]
+        for p in parts:
+            w = p.within
+            if w is not None and spans and len(spans[-1]) == 3 and spans[-1][0] is w[0] and spans[-1][2] == w[1]:
+                spans[-1][2] = w[2]
+            else:
+                spans.append(list(w) if w is not None else [p])
+        out = []
+        for span in spans:
+            if len(span) == 1:
+                out.append(span[0])
+            else:
+                whole, lo, hi = span
+                out.append(whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi))
+        return out
 
     def take(self, rows: np.ndarray) -> LightColumns:
         return LightColumns(
@@ -334,6 +403,8 @@ _REQUIRED_COLS = np.array(
     [n not in _OPTIONAL for n, _, _ in _LIGHT_FIELDS] + [False] * len(_D3D_FIELDS)
 )
 _COL = {name: j for j, (name, _, _) in enumerate(_LIGHT_FIELDS + _D3D_FIELDS)}
+_PLAIN_STATE = np.zeros(256, bool)
+_PLAIN_STATE[[EXACT, PRINTED, NONE]] = True  # the states a plain light's fields may have
 _D3D_COLS = np.array([_COL[n] for n, _, _ in _D3D_FIELDS])
 _INT_COLS = np.array([j for j, k in enumerate(_KINDS) if k != "f32"])
 
@@ -414,47 +485,61 @@ class _Reader:
 def _flush(images: list[MemoryImage], state, bits, line) -> None:
     """Write every image's pending raw dwords into the stacked arrays, in one step; a later
     dump of a word replaces an earlier one."""
-    runs = []
+    pieces: list[tuple[RecordRun, int, int, int]] = []
     for b, img in enumerate(images):
         if img._pending:
             p, img._pending = img._pending, []
-            img._runs.append((
+            img._runs.append((RecordRun(
                 np.array([x[0] for x in p], np.int64),
                 np.array([len(x[1]) // 4 for x in p], np.int64),
                 np.frombuffer(b"".join(x[1] for x in p), ">u4").astype(np.uint32),
                 np.array([x[2] for x in p], np.int32),
-            ))
-        runs += [(b, *run) for run in img._runs]
+            ), 0, len(p)))
+        pieces += [(run, lo, hi, b) for run, lo, hi in img._runs]
         img._runs = []
-    if not runs:
+    if not pieces:
         return
-    local_starts = np.concatenate([r[1] for r in runs])
-    lengths = np.concatenate([r[2] for r in runs])
-    words = np.concatenate([r[3] for r in runs])
-    row_base = np.concatenate([np.full(len(r[1]), r[0] * WORDS) for r in runs])
-    lines = np.repeat(np.concatenate([r[4] for r in runs]).astype(np.int32), lengths)
-    offsets = np.cumsum(lengths) - lengths
-    # int32 halves the memory traffic; a batch holds at most MAX_BATCH hits of WORDS words.
-    local = np.repeat((local_starts - offsets).astype(np.int32), lengths) + np.arange(
-        len(words), dtype=np.int32
+    # The records of consecutive hits lie side by side in their run: one slice for each
+    # stretch, whichever hits it spans.
+    stretches: list[list] = []
+    for run, lo, hi, _ in pieces:
+        if stretches and stretches[-1][0] is run and stretches[-1][2] == lo:
+            stretches[-1][2] = hi
+        else:
+            stretches.append([run, lo, hi])
+
+    def gather(name: str, by_word: bool):
+        parts = []
+        for run, lo, hi in stretches:
+            a, z = (run.word_at[lo], run.word_at[hi]) if by_word else (lo, hi)
+            parts.append(getattr(run, name)[a:z])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    local_starts, lengths = gather("first", False), gather("lengths", False)
+    words, lines, local = gather("words", True), gather("lines", True), gather("local", True)
+    base = np.array([b * WORDS for _, _, _, b in pieces], np.int64)
+    row_base = np.repeat(base, [hi - lo for _, lo, hi, _ in pieces])
+    # a platform-sized index: numpy scatters with it without converting it each time
+    index = local.astype(np.intp) + np.repeat(
+        base, [run.word_at[hi] - run.word_at[lo] for run, lo, hi, _ in pieces]
     )
-    index = local + np.repeat(row_base.astype(np.int32), lengths)
-    keep = (local >= 0) & (local < WORDS)  # a record running past the struct's end
     starts = local_starts + row_base
+    inside = bool((local_starts >= 0).all() and (local_starts + lengths <= WORDS).all())
+    keep = None if inside else (local >= 0) & (local < WORDS)  # a record running past the struct's end
     order = np.argsort(starts, kind="stable")
     if len(starts) > 1 and ((starts + lengths)[order][:-1] > starts[order][1:]).any():
         # Overlapping dumps of one hit: keep each word's last occurrence.
         _, last = np.unique(index[::-1], return_index=True)
         chosen = np.zeros(len(index), bool)
         chosen[len(index) - 1 - last] = True
-        keep &= chosen
-    if not keep.all():
+        keep = chosen if keep is None else keep & chosen
+    if keep is not None and not keep.all():
         index, words, lines, local = index[keep], words[keep], lines[keep], local[keep]
     state.reshape(-1)[index] = EXACT
     bits.reshape(-1)[index] = words
     line.reshape(-1)[index] = lines
-    special = _FLOAT_WORD[local] & ((words & 0x7F800000) == 0x7F800000)
-    for k in np.flatnonzero(special).tolist():
+    maybe = np.flatnonzero((words & 0x7F800000) == 0x7F800000)  # NaN or infinity as a float
+    for k in maybe[_FLOAT_WORD[local[maybe]]].tolist():
         img = images[int(index[k]) // WORDS]
         img.nonfinite.append((int(local[k]), int(lines[k]), f"0x{int(words[k]):08x}"))
 
@@ -552,28 +637,42 @@ def decode_batch(
     per_frame: list[dict[str, LightColumns]] = [{} for _ in images]
     fallback: list[list[Light]] = [[] for _ in images]
     batch_columns: dict[str, LightColumns] = {}
-    decoded_slots: list[dict[str, np.ndarray]] = [{} for _ in images]
+    decoded_slots: list[tuple[list[int], dict[int, np.ndarray]]] = []  # per list
+
+    def slots_of(b: int) -> dict[str, np.ndarray]:
+        """The slots decoded as lights of frame b, per list."""
+        return {
+            name: dumped[b] if b in dumped else np.arange(sizes[b])
+            for (name, *_), (sizes, dumped) in zip(_LISTS, decoded_slots)
+        }
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
         counts = [h[4 + k] for h in headers]
-        slot_state = state[:, first : first + capacity * _LIGHT_WORDS].reshape(
-            n, capacity, _LIGHT_WORDS
-        )[:, :, _ALL_WORDS]
-        present = (slot_state != NONE).any(axis=2)  # (n, capacity)
-        frame_of, slot_of = [], []
+
+        def dumped_slots(b: int) -> np.ndarray:
+            """The slots of frame b that hold any word of a light."""
+            words = state[b, first : first + capacity * _LIGHT_WORDS].reshape(capacity, _LIGHT_WORDS)
+            return np.flatnonzero((words[:, _ALL_WORDS] != NONE).any(axis=1))
+
+        sizes = []  # slots 0..size-1 of a frame whose count is known
+        dumped = {}  # the slots dumped of a frame whose count is not
         for b, count in enumerate(counts):
             if count is None:
-                slots = np.flatnonzero(present[b])
+                dumped[b] = dumped_slots(b)
+                sizes.append(len(dumped[b]))
             else:
                 if not 0 <= count <= capacity:
                     at = int(line[b, count_word]) or None
                     msg = f"num_{list_name}_lights is {count}: the client has {capacity} slots"
                     report(_diag(at, "error", "bad-count", msg, None))
-                slots = np.arange(max(0, min(count, capacity)))
-            decoded_slots[b][list_name] = slots
-            frame_of.append(np.full(len(slots), b))
-            slot_of.append(slots)
-        frame_of = np.concatenate(frame_of).astype(np.int64)
-        slot_of = np.concatenate(slot_of).astype(np.int64)
+                sizes.append(max(0, min(count, capacity)))
+        decoded_slots.append((sizes, dumped))
+        total = sum(sizes)
+        frame_of = np.repeat(np.arange(n, dtype=np.int64), sizes)
+        slot_of = np.arange(total, dtype=np.int64) - np.repeat(
+            np.cumsum(sizes, dtype=np.int64) - sizes, sizes
+        )
+        for b, slots in dumped.items():
+            slot_of[frame_of == b] = slots
         if not len(slot_of):
             continue
         W = (frame_of * WORDS + first + slot_of * _LIGHT_WORDS)[:, None] + _ALL_WORDS
@@ -583,17 +682,26 @@ def decode_batch(
         I[:, _INT_COLS] = ints_at(W[:, _INT_COLS])
         L = line.reshape(-1)[W]
         kind = I[:, _COL["info.type"]]
+        none = S == NONE
+        present = ~none.all(axis=1)  # the slot holds some word of the light
         plain = (
-            ((S == EXACT) | (S == PRINTED) | (S == NONE)).all(axis=1)
-            & ~((S == NONE) & _REQUIRED_COLS).any(axis=1)
-            & ~((S != NONE) & _FLOAT_COLS & ~np.isfinite(F)).any(axis=1)
+            _PLAIN_STATE[S].all(axis=1)
+            & ~(none & _REQUIRED_COLS).any(axis=1)
             & (kind >= 0)
             & (kind <= 2)
-            & present[frame_of, slot_of]
+            & present
         )
-        cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
+        odd = ~np.isfinite(F)
+        odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
+        if odd.any():  # NaN or infinity in a captured float field
+            plain &= ~(odd & ~none).any(axis=1)
+        if plain.all():  # the usual case: no light with a problem, nothing to copy
+            cols = LightColumns(list_name, slot_of, F, I, S, L)
+            bounds = np.searchsorted(frame_of, np.arange(n + 1))
+        else:
+            cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
+            bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         batch_columns[list_name] = cols
-        bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         for b in range(n):
             lo, hi = int(bounds[b]), int(bounds[b + 1])
             if hi > lo:
@@ -601,7 +709,7 @@ def decode_batch(
         for row in np.flatnonzero(~plain).tolist():
             b, slot = int(frame_of[row]), int(slot_of[row])
             ref = LightRef.model_construct(list=list_name, index=slot)
-            if not present[b, slot]:
+            if not present[row]:
                 at = int(line[b, count_word]) or None
                 msg = (
                     f"{list_name} light {slot} missing: num_{list_name}_lights is {counts[b]}"
@@ -614,9 +722,9 @@ def decode_batch(
     out = []
     for b, img in enumerate(images):
         if img.nonfinite:
-            _report_nonfinite(img, decoded_slots[b], report)
+            _report_nonfinite(img, slots_of(b), report)
         if img.bad_words:
-            _report_overridden(img, decoded_slots[b], report)
+            _report_overridden(img, slots_of(b), report)
         head = headers[b]
         out.append(
             WorldState(
@@ -626,7 +734,7 @@ def decode_batch(
                 sunlight_valid=head[3],
                 num_static_lights=head[4],
                 num_dynamic_lights=head[5],
-                columns=[per_frame[b][name] for name, *_ in _LISTS if name in per_frame[b]],
+                columns=list(per_frame[b].values()),  # static, then dynamic: the order of _LISTS
                 fallback=fallback[b],
             )
         )

@@ -23,7 +23,7 @@ from ..errors import CaptureError, OnError
 from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement, Vertex, build
 from . import expr
 from .dt import BulkReader, DtDump
-from .image import MAX_BATCH, MemoryImage, WorldState, decode_batch
+from .image import MAX_BATCH, MemoryImage, RecordRun, WorldState, decode_batch
 from .text import cut, excerpt
 from .values import f32_from_bits, fits_f32, parse_address, parse_float
 
@@ -472,16 +472,12 @@ class CaptureParser:
             where = np.flatnonzero(is_mem)
         else:
             where = np.arange(n_lines)
-        numbers = where + (line + 1)
-        word_at = np.concatenate(([0], np.cumsum(counts)))
+        run, kept = RecordRun.of(addresses, counts, words, where + (line + 1))
         done = 0
         for k, o in enumerate(other + [n_lines]):
-            upto = int(np.searchsorted(where, o))
+            upto = o - k  # the mem records before line o: the k other lines are not
             if upto > done:
-                self._frame.image.put_run(
-                    addresses[done:upto], counts[done:upto],
-                    words[word_at[done] : word_at[upto]], numbers[done:upto],
-                )
+                self._frame.image.put_records(run, kept[done], kept[upto])
                 done = upto
             if o < n_lines:
                 self._record(texts[k].removesuffix("\r"), line + 1 + o)
@@ -811,8 +807,10 @@ def _decode_mem_records(block: str):
         return None
     tokens = counts + 1  # the address, then the dwords
     first = np.cumsum(tokens) - tokens
-    at = np.repeat(s + 9 - 9 * first, tokens) + 9 * np.arange(int(tokens.sum()))
-    if not (text[at - 1] == 32).all():
+    n_tokens = int(tokens.sum())
+    space = np.repeat(s + 8 - 9 * first, tokens)  # where the blank before each token is
+    space += np.arange(0, 9 * n_tokens, 9)
+    if not (text[space] == 32).all():
         return None
     # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
     # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
@@ -824,7 +822,7 @@ def _decode_mem_records(block: str):
         decoded = bytes.fromhex(raw.decode("ascii"))
     except ValueError:
         return None
-    if len(decoded) != 4 * len(at):
+    if len(decoded) != 4 * n_tokens:
         return None
     words = np.frombuffer(decoded, ">u4").astype(np.uint32)
     if _crosses_a_slot(words[first].astype(np.int64), counts):
