@@ -567,6 +567,7 @@ def method_benchmark(
     methods run on a sample of cells (see there); their rows say so. With ``reference``,
     retail's rows on each scene the compiled reference can take are followed by its row
     (``aclight.refbake``); why it could not run goes to ``notes``."""
+    import dataclasses
     import statistics
 
     import numpy as np
@@ -652,6 +653,18 @@ def method_benchmark(
                     chosen_by_auto=name == choice.method, note=note,
                     bound_steps=None if name == "auto" else bound.get(name), engine=engine,
                 ))
+            # auto against the method it should match, in alternating runs: two medians of
+            # runs of milliseconds taken at different moments differ by more than auto's cost
+            mine = [r for r in rows if r.scene == scene_name and r.engine == engine]
+            auto_row = next((r for r in mine if r.method == "auto"), None)
+            best = fastest_within(mine, tolerance, bounded=True)
+            if auto_row is not None and best is not None and best.median_s * 2 * HEAD_TO_HEAD_RUNS <= budget_s:
+                best_fn = lambda name=best.method, engine=engine: METHODS[name](scene, options, engine)  # noqa: E731
+                auto_fn = lambda engine=engine: choose(scene, options, tolerance, engine).run(scene, options)  # noqa: E731
+                pairs_of_runs = [(_timed(auto_fn, 1)[0][0], _timed(best_fn, 1)[0][0])
+                                 for _ in range(max(HEAD_TO_HEAD_RUNS, runs))]
+                head = (statistics.median(a for a, _ in pairs_of_runs), statistics.median(b for _, b in pairs_of_runs))
+                rows[rows.index(auto_row)] = dataclasses.replace(auto_row, head_to_head=head)
             if engine == "retail" and build is not None and build.library is not None:
                 from . import refbake
 
@@ -764,7 +777,9 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
         best = fastest_within(mine, tolerance_steps, bounded=True)
         if auto is None or best is None:
             continue
-        ratio = auto.median_s / best.median_s
+        mine_s, best_s = auto.head_to_head or (auto.median_s, best.median_s)
+        ratio = mine_s / best_s
+        how = f", medians of {HEAD_TO_HEAD_RUNS} alternating runs" if auto.head_to_head else ""
         within = auto.vertex_error.max <= tolerance_steps and not auto.vertex_error.nonfinite
         measured = fastest_within(mine, tolerance_steps)
         aside = ""
@@ -772,7 +787,7 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
             aside = (f"; {auto.median_s / measured.median_s:.2f}× {measured.method}, which has no"
                      " bound but landed within it here")
         on = scene if engine == "retail" else f"{scene}, {engine}"
-        checks.append((f"auto on {on} ({auto.note}) ÷ fastest bounded within tolerance ({best.method})",
+        checks.append((f"auto on {on} ({auto.note}) ÷ fastest bounded within tolerance ({best.method}{how})",
                        f"{ratio:.2f}×, error {auto.vertex_error.max:.3g} steps{aside}",
                        f"≤ {AUTO_SLACK:.2f}×, ≤ {tolerance_steps:g} steps", ratio <= AUTO_SLACK and within))
     if peak_rss_mb is not None and any(r.scene == "dungeon" for r in rows):
@@ -847,7 +862,6 @@ BENCH_SCENES = ("hall", "ladder", "spread", "town", "dungeon")
 def bench_scene(name: str, seed: int = 0):
     """A scene by name (a generator of aclight.scenegen, or ``spread``), or a capture file's
     cells and lights (any path that exists)."""
-    import dataclasses
 
     from .scenegen import GENERATORS, generate, hall
 

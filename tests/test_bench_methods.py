@@ -208,6 +208,20 @@ def test_auto_target_against_the_fastest_within_tolerance(ratio, met):
     assert c[3] is met
 
 
+def test_auto_target_takes_the_alternating_runs_when_there_are_some():
+    # medians taken at different moments say 1.4×; alternating runs say 1.02×: they decide
+    import dataclasses
+
+    auto = dataclasses.replace(row("auto", 0.28, scene="hall", bound=None, note="chose culled"),
+                               head_to_head=(0.204, 0.2))
+    rows = [row("exact", 1.0, scene="hall"), row("culled", 0.2, scene="hall"), auto]
+    (c,) = checks_named(target_checks(rows, 2e8, 0.5), "auto on hall")
+    assert c[1].startswith("1.02×") and "alternating" in c[0] and c[3] is True
+    slow = dataclasses.replace(auto, head_to_head=(0.3, 0.2))
+    (c,) = checks_named(target_checks([*rows[:2], slow], 2e8, 0.5), "auto on hall")
+    assert c[1].startswith("1.50×") and c[3] is False
+
+
 def test_auto_target_fails_when_auto_is_fast_but_wrong():
     rows = [row("exact", 1.0), row("auto", 0.5, 0.7, bound=None)]
     (c,) = checks_named(target_checks(rows, 2e8, 0.5), "auto on town")
@@ -235,6 +249,12 @@ def small_rows():
     scenes = {"hall": sg.hall(), "spread": bench.spread_scene(vertices=5000)}
     return scenes, bench.method_benchmark(scenes, ["exact", "culled", "float32-checked", "auto"], runs=1,
                                           engines=["retail"], reference=False)
+
+
+def test_method_benchmark_times_auto_against_its_match_in_alternating_runs(small_rows):
+    _, rows = small_rows
+    autos = [r for r in rows if r.method == "auto"]
+    assert autos and all(r.head_to_head is not None and min(r.head_to_head) > 0 for r in autos)
 
 
 def test_method_benchmark_rows_are_consistent(small_rows):
