@@ -30,6 +30,9 @@ _HASH_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np
 groups rows; equal texts are decided by comparing every byte)."""
 _PACK9 = struct.Struct("<9d").pack
 _FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
+_WRITE_BATCH = 32
+"""Hits whose text is made in one pass before it is written: enough to spread numpy's
+per-call cost, few enough that the text held at once stays a few MB."""
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
 
@@ -66,14 +69,16 @@ class JsonWriter:
         if not frames:
             return
         self.start(encoding)
-        for frame, (lights, count) in zip(frames, self._batch_lights(frames)):
-            text = self._frame_text(frame, lights)
-            if self.frame is not None and self.frame < 0:
-                # counted from the end: only the last -frame frames are kept until the end
-                self._last.append((text, count))
-                del self._last[: max(0, len(self._last) + self.frame)]
-                continue
-            self._write_frame(text, count)
+        for at in range(0, len(frames), _WRITE_BATCH):  # the text of a few hits at a time
+            part = frames[at : at + _WRITE_BATCH]
+            for frame, (lights, count) in zip(part, self._batch_lights(part)):
+                text = self._frame_text(frame, lights)
+                if self.frame is not None and self.frame < 0:
+                    # counted from the end: only the last -frame frames are kept until the end
+                    self._last.append((text, count))
+                    del self._last[: max(0, len(self._last) + self.frame)]
+                    continue
+                self._write_frame(text, count)
 
     def _write_frame(self, text: str, lights: int) -> None:
         if self.frames_written:
