@@ -115,12 +115,15 @@ def read_records(text: str, monkeypatch, one_step: bool) -> str:
         return read(text, True)
 
 
-def mutate_token(text: str, line_no: int, token_no: int, token: str) -> str:
+def mutate_token(text: str, line_no: int, token_no: int, token: str,
+                 kinds: tuple[str, ...] = ("ACL1 mem ",), first: int = 3) -> str:
+    """`text` with one token of one record (of the kinds given) replaced: the `line_no`th
+    such record, its `token_no`th token from `first` on (both taken modulo what there is)."""
     lines = text.split("\n")
-    mem = [i for i, l in enumerate(lines) if l.startswith("ACL1 mem ")]
-    i = mem[line_no % len(mem)]
+    records = [i for i, l in enumerate(lines) if l.startswith(kinds)]
+    i = records[line_no % len(records)]
     parts = lines[i].split(" ")
-    k = 3 + token_no % (len(parts) - 3)
+    k = first + token_no % (len(parts) - first)
     parts[k] = token
     lines[i] = " ".join(parts)
     return "\n".join(lines)
@@ -192,14 +195,7 @@ HALL_TEXT = (FIXTURES.parents[1] / "aclight" / "data" / "holtburg-meeting-hall.l
 
 
 def mutate_geometry(text: str, line_no: int, token_no: int, token: str) -> str:
-    lines = text.split("\n")
-    geometry = [i for i, l in enumerate(lines) if l.startswith(("ACL1 vtx ", "ACL1 tri "))]
-    i = geometry[line_no % len(geometry)]
-    parts = lines[i].split(" ")
-    k = 2 + token_no % (len(parts) - 2)
-    parts[k] = token
-    lines[i] = " ".join(parts)
-    return "\n".join(lines)
+    return mutate_token(text, line_no, token_no, token, ("ACL1 vtx ", "ACL1 tri "), first=2)
 
 
 def test_the_halls_geometry_is_read_in_runs():
