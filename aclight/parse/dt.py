@@ -55,6 +55,7 @@ _FIRST_MEMBER = {layouts.STRUCTS[s][0].name: s for s in ("LightParms", "RenderLi
 _FIRST_MEMBER["Type"] = "_D3DLIGHT9"
 
 _UNSEEN = object()
+_WORLD = layouts.WORLD_LIGHTS_ADDRESS
 
 # a line's first 8 bytes, little-endian, for the records a piece may start with
 _LINE_KIND = np.zeros(256, np.int8)
@@ -327,6 +328,7 @@ class BulkReader:
         self._words: np.ndarray | None = None
         self._raw = b""
         self._pool: np.ndarray | None = None
+        self._last_plan: _Plan | None = None
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
 
@@ -397,7 +399,7 @@ class BulkReader:
             base = _SINGLETON_ADDRESS.get(struct)
         if struct is None or base is None:
             return False
-        rel, misaligned = divmod(base - layouts.WORLD_LIGHTS_ADDRESS, 4)
+        rel, misaligned = divmod(base - _WORLD, 4)
         if misaligned or rel < 0:
             return False
         lines = block.count("\n") if lines is None else lines
@@ -412,8 +414,12 @@ class BulkReader:
         return True
 
     def _shape(self, struct: str, block: str, lines: int) -> _Plan | None:
+        last = self._last_plan  # dumps of one shape come one after another
+        if last is not None and last.struct == struct and last.lines == lines and block.startswith(last.first_key):
+            return last
         for plan in self.shapes.get((struct, lines), ()):
             if block.startswith(plan.first_key):
+                self._last_plan = plan
                 return plan
         if self._known >= MAX_SHAPES:
             return None

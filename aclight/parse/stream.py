@@ -173,6 +173,7 @@ class CaptureParser:
         self._columns: int | None = None
         self._extent: tuple[int, int] | None = None
         self._bulk = BulkReader(enabled=bulk)
+        self._next_dump = self._dump_from_queue  # one bound method, not one a dump
         self._unlisted: dict[tuple[str, str], int] = {}
         self._binary_lines = 0
 
@@ -251,13 +252,12 @@ class CaptureParser:
     def _feed_pieces(self, text: str, kinds: list, starts: list, ends: list, counts: list) -> None:
         """`_feed`'s loop over pieces cut in numpy steps (the same pieces `_PIECE` finds)."""
         line = self.lines
+        bulk, report = self._bulk, self.report
         for kind, start, end, lines in zip(kinds, starts, ends, counts):
             if kind == 1:
                 if self._dt is None:
                     self._dt = self._dump_from_queue(line + 1)
-                self._dt = self._dt.feed_block(
-                    text[start:end], line + 1, self._frame.image, self.report, self._bulk, start, lines
-                )
+                self._dt = self._dt.feed_block(text[start:end], line + 1, self._frame.image, report, bulk, start, lines)
                 line += lines
             elif kind == 2:
                 line = self._records(text[start:end], line)
@@ -266,7 +266,8 @@ class CaptureParser:
             else:
                 line += 1
                 self.lines = line
-                self._line(text[start : end - 1].removesuffix("\r"), line)
+                stop = end - 2 if end - 2 >= start and text[end - 2] == "\r" else end - 1  # one CR off
+                self._line(text[start:stop], line)
         self._bulk.flush()
         self.lines = line
 
@@ -358,16 +359,22 @@ class CaptureParser:
         resumes, dumps, self._memory, self._columns, self._extent = _analyse_command(text)
         if resumes:
             self._boundary(None, line)
-        self._pending = list(dumps)
-        if self._pending:
-            self._dt = self._dump_from_queue(line)
+        self._pending = list(dumps[1:])
+        if dumps:
+            self._dt = self._dt_dump(dumps[0], line)
 
     def _dump_from_queue(self, line: int) -> DtDump:
         if not self._pending:
             return DtDump(struct=None, base=None, line=line)
-        command = self._pending.pop(0)
-        dump = _dt_command(command, line, self._say)
-        dump.next_dump = self._dump_from_queue  # "dt a; dt b": b's members follow a's
+        return self._dt_dump(self._pending.pop(0), line)
+
+    def _dt_dump(self, command: str, line: int) -> DtDump:
+        """The dump a `dt` command line starts: the struct and address it names."""
+        struct, base, type_name, listing, warning = _parse_dt(command)
+        if warning:
+            self._say(line, "warning", "unknown-struct", warning)
+        dump = DtDump(struct, base, line, type_name, listing)
+        dump.next_dump = self._next_dump  # "dt a; dt b": b's members follow a's
         return dump
 
     # -- memory rows ---------------------------------------------------------------------
@@ -1029,14 +1036,6 @@ def _split_args(text: str) -> list[str]:
     if current:
         out.append("".join(current))
     return out
-
-
-def _dt_command(command: str, line: int, say: Callable) -> DtDump:
-    """What a `dt` command line says it dumps: the struct and its address."""
-    struct, base, type_name, listing, warning = _parse_dt(command)
-    if warning:
-        say(line, "warning", "unknown-struct", warning)
-    return DtDump(struct=struct, base=base, line=line, type_name=type_name, listing=listing)
 
 
 @lru_cache(maxsize=4096)
