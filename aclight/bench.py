@@ -155,6 +155,9 @@ def write_capture(path: Path, form: str, size_mb: float) -> int:
 
 
 def _child(path: str, mode: str) -> dict:
+    from .allocator import keep_freed_memory
+
+    keep_freed_memory()  # as the command line does: the figures are what a user gets
 
     from .parse import open_capture, write_json
 

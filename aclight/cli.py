@@ -31,6 +31,7 @@ from typer import exceptions as typer_errors
 from typer._click import exceptions as click_errors
 
 from . import __version__
+from .allocator import keep_freed_memory
 from .bundled import resolve_capture
 from .errors import AclightError, ChoiceError, InputError, UsageError, input_error
 from .names import ENGINE_NAMES, METHOD_NAMES
@@ -1178,6 +1179,7 @@ def main() -> None:
     args = [a for a in sys.argv[1:] if a != "--debug"]
     if not debug:
         quiet_numeric_warnings()
+    keep_freed_memory()
     command = cli_command()
     try:
         code = command.main(args=args, prog_name="aclight", standalone_mode=False)
