@@ -157,3 +157,21 @@ def test_many_hits_stream_as_the_models_say(monkeypatch):
     jsonschema.validate(doc, SCHEMA)
     assert doc == json.loads(read_text(data).model_dump_json())
     assert len(doc["frames"]) > 2 * 128
+
+
+def test_a_full_text_cache_keeps_what_the_batch_still_needs(monkeypatch):
+    # hits whose lights are mostly those of the hit before, one light new in each: when the
+    # cache overflows in a batch that holds both, the texts it already had must survive
+    # the fresh start (they were dropped, and the batch's lookup of them failed)
+    from aclight.parse import jsonout
+
+    hits = []
+    for k in range(40):
+        hit = world_records(n_static=4)
+        hits.append(hit.replace("42c80000", f"{0x42c80000 + k:08x}", 1))  # one light's intensity
+    data = "".join(hits).encode()
+    honest = json.loads(streamed(data))
+    monkeypatch.setattr(jsonout, "_TEMPLATE_CACHE", 6)
+    monkeypatch.setattr(jsonout, "_WRITE_BATCH", 5)
+    assert json.loads(streamed(data)) == honest
+    assert honest == json.loads(read_text(data).model_dump_json())

@@ -205,7 +205,8 @@ class JsonWriter:
         missing = [k for k, b in enumerate(keys) if b not in self._templates]
         if missing:
             if len(self._templates) + len(missing) > _TEMPLATE_CACHE:
-                self._templates.clear()
+                # start afresh, but with the texts this call still needs
+                self._templates = {b: self._templates[b] for b in keys if b in self._templates}
             records = light_records(cols.take(first[missing]))
             for k, record in zip(missing, records):
                 self._templates[keys[k]] = _split_at_line(record)
