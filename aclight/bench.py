@@ -865,6 +865,7 @@ BENCH_SCENES = ("hall", "ladder", "spread", "town", "dungeon")
 def bench_scene(name: str, seed: int = 0):
     """A scene by name (a generator of aclight.scenegen, or ``spread``), or a capture file's
     cells and lights (any path that exists)."""
+    import dataclasses
 
     from .scenegen import GENERATORS, generate, hall
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-from collections import defaultdict, deque
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property

@@ -5,6 +5,7 @@ sampled), the charts, and the CLI."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import re
 
 import numpy as np
@@ -357,6 +358,14 @@ def test_bench_scene_names():
     with pytest.raises(ChoiceError, match="did you mean 'town'"):
         bench.bench_scene("twon")
     assert set(bench.BENCH_SCENES) == {"hall", "ladder", "spread", "town", "dungeon"}
+
+
+def test_bench_scene_of_a_capture_file_is_named_after_it(tmp_path):
+    needs_hall()
+    path = tmp_path / "my-hall.log"
+    path.write_bytes(Path(HALL).read_bytes())
+    scene = bench.bench_scene(str(path))
+    assert scene.name == "my-hall" and scene.n_vertices > 0
 
 
 # ----------------------------------------------------------------------------- charts

@@ -458,7 +458,6 @@ class BulkReader:
         plan: _Plan = held[ks[0]][1]
         starts = np.array([held[k][2] for k in ks], np.int64)
         ok, floats, int_begin, int_end = self._check(plan, starts)
-        text = self._text
         good = np.flatnonzero(ok)
         if not len(good):
             return
@@ -544,8 +543,9 @@ class BulkReader:
         length = b - a
         words = self._words
         digest = length.astype(np.uint64)
-        keys = [] if tag is None else [tag.astype(np.uint64)]
+        keys = []
         if tag is not None:
+            keys.append(tag.astype(np.uint64))
             digest = digest + keys[0] * _MIX[-1]
         for w in range(n_words):
             key = words[a + 8 * w] & _LOW_BYTES[np.clip(length - 8 * w, 0, 8)]
