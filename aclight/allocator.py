@@ -3,9 +3,11 @@
 Reading a capture allocates and frees blocks of a chunk's size (the chunk's bytes, its
 text, its numpy scratch arrays) over and over. glibc's malloc hands such blocks back to the
 system as they are freed, so the next chunk's blocks are fresh pages, and every fresh page
-costs a fault: on a 300 MB capture, ``parse --json`` took about 180,000 faults, a sixth of
-its time. Keeping freed memory for reuse brings that to about 17,000. The peak is the same:
-what is kept is what was in use a moment before.
+costs a fault: reading a 300 MB records capture took about 215,000 faults and a quarter of
+its time. With blocks under 16 MB taken from the heap, and the heap's free top handed back
+only past 32 MB, it takes about 22,000. Resident memory then stays a few MB above what it
+was (108 MB against 103 at its peak on that capture) and flat: the 32 MB bound keeps the
+heap from growing hit after hit, which a bound of 64 MB did not.
 
 Only the command line calls :func:`keep_freed_memory` (it owns the process); the library
 never changes process-wide settings.
@@ -17,9 +19,9 @@ import os
 import sys
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
-MMAP_THRESHOLD = 64 << 20
+MMAP_THRESHOLD = 16 << 20
 """Blocks smaller than this come from the heap, whose freed memory is reused..."""
-TRIM_THRESHOLD = 256 << 20
+TRIM_THRESHOLD = 32 << 20
 """... and not handed back until this much of it lies free at its top."""
 
 
