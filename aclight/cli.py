@@ -789,8 +789,7 @@ def capture(
 ) -> None:
     """Attach cdb to the client, run the scripts, follow the log; detach on Ctrl-C, --frames or --seconds.
 
-    The client keeps running throughout: cdb resumes it after the scripts (g), and at the
-    end breaks in, clears the breakpoints and detaches (qd)."""
+    The client runs throughout: cdb resumes it (g), then breaks in, clears and detaches (qd)."""
     from . import capture as session
     from .live import follow
     from .report.live import WatchScreen
