@@ -352,7 +352,8 @@ def group_triangles(
             if not counts.sum():
                 break
             index = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(counts.sum())
-            other = np.unique(neighbours[index])
+            other = np.sort(neighbours[index])  # sorted, each once (np.unique imports numpy.ma)
+            other = other[np.concatenate(([True], other[1:] != other[:-1]))] if other.size else other
             other = other[owner[other] < 0]
             if other.size == 0:
                 break

@@ -5,6 +5,7 @@ terminal."""
 
 from __future__ import annotations
 
+import subprocess
 import sys
 
 import pytest
@@ -105,3 +106,21 @@ def test_4_internal_error(monkeypatch, capsys, command, tmp_path):
     args = {"explain": ("--wall", "c0100/w0"), "render": ("--out", tmp_path / "x.png")}.get(command, ())
     code, err = exit_code(monkeypatch, capsys, command, HALL, *args)
     assert code == 4 and err.startswith("aclight: internal error: ZeroDivisionError: a bug")
+
+
+def test_a_diff_of_the_hall_loads_no_module_it_does_not_need():
+    # numpy.ma (pulled in by a plain np.unique), numba and matplotlib each cost a share of a
+    # cold start that `aclight diff hall` must keep under half a second
+    code = (
+        "import sys, io, contextlib\n"
+        "from aclight import cli\n"
+        "sys.argv = ['aclight', 'diff', 'hall']\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        cli.main()\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted(m for m in ('numpy.ma', 'numba', 'matplotlib') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"

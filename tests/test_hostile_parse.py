@@ -464,3 +464,20 @@ def test_element_header_of_5000_digits_is_no_valueerror():
     text = HEAD.replace("0x008673a8 -r3", "-a1 0x008673a8 -r3")
     text += "[" + "9" * 5000 + "] @ 008673a8\n" + DT_LIGHT.format(index="0n-1", cell="0", intensity="7")
     assert only_light(parse(text)).intensity == 7.0
+
+
+@pytest.mark.parametrize("word", ["7f800001", "ff800001", "7fbfffff", "7fc00000", "7f800000", "ff800000"])
+def test_a_nan_or_infinity_dword_is_said_without_a_python_warning(word):
+    # a signalling NaN widened to float64 sets numpy's invalid flag; the library must report
+    # the light, not leave a RuntimeWarning for whoever calls it
+    import warnings
+
+    from conftest import world_records
+
+    text = world_records(n_static=2, n_dynamic=1)
+    bad = text.replace("42c80000", word, 1)
+    assert bad != text
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        capture = read_text(bad.encode())
+    assert [d.code for d in capture.diagnostics if d.severity == "error"] == ["non-finite"]

@@ -273,7 +273,7 @@ def terms(model: Model, p: Params, fr: Frames, idx: IntArray | slice, cols: slic
         return out
     form = model.form[sel]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for f in np.unique(form):
+        for f in sorted(set(form.tolist())):  # not np.unique: it imports numpy.ma, a tenth of a cold start
             for local in (True, False):
                 for wrap in (True, False):
                     pick = np.flatnonzero((form == f) & (model.cell_frame[sel] == local) & (model.wrap[sel] == wrap))

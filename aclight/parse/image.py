@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import layouts
 from .text import cut, excerpt
-from .values import RANGE_NOTES, int_from_float_text, spell_nonfinite
+from .values import RANGE_NOTES, f32_from_bits, int_from_float_text, spell_nonfinite
 from ..classify import path_for
 from ..schemas import LIGHT_TYPES, D3DLight, Diagnostic, Light, LightRef, build
 
@@ -585,15 +585,19 @@ def decode_batch(
 
     any_printed = any(img.has_printed for img in images)
 
+    # A signalling NaN widened to float64 sets numpy's invalid flag: it stays a NaN, which
+    # the checks below report, so the flag is not a warning of its own.
     def floats_at(index: np.ndarray) -> np.ndarray:
         exact = flat_bits[index].view(np.float32)
-        if not any_printed:  # raw dwords only (the scripts' records): nothing to merge
-            return exact.astype(np.float64)
-        return np.where(flat_state[index] == EXACT, exact, flat_printed[index])
+        with np.errstate(invalid="ignore"):
+            if not any_printed:  # raw dwords only (the scripts' records): nothing to merge
+                return exact.astype(np.float64)
+            return np.where(flat_state[index] == EXACT, exact, flat_printed[index])
 
     def row_values(b: int) -> np.ndarray:
         """Every word of hit b as float, for the field-by-field path."""
-        return np.where(state[b] == EXACT, bits[b].view(np.float32), printed[b])
+        with np.errstate(invalid="ignore"):
+            return np.where(state[b] == EXACT, bits[b].view(np.float32), printed[b])
 
     def ints_at(index: np.ndarray) -> np.ndarray:
         flat = index.reshape(-1) if index.ndim else index
@@ -751,9 +755,7 @@ def _report_nonfinite(img: MemoryImage, slots: dict[str, np.ndarray], report) ->
     for index, line, text in img.nonfinite:
         if not decoded[index]:
             continue  # a slot past the client's count: stale memory, not a light
-        value = float(img.printed[index]) if img.state[index] != EXACT else float(
-            img.bits[index : index + 1].view(np.float32)[0]
-        )
+        value = float(img.printed[index]) if img.state[index] != EXACT else f32_from_bits(int(img.bits[index]))
         ref, label = _word_label(index)
         kind = "NaN" if text and _looks_nan(text) else spell_nonfinite(value)
         message = f"{label} is {kind} ({cut(text, 40)})"

@@ -516,13 +516,15 @@ class CaptureParser:
             if not len(rows):
                 continue
             ids = rows[:, 0]
-            for cell_id in np.unique(ids).tolist():
+            # (sets and a sort, not np.unique: that one imports numpy.ma, a tenth of a cold start)
+            for cell_id in sorted(set(ids.tolist())):
                 cell = cells.get(cell_id)
                 if cell is None:
                     return False
                 mine = rows[ids == cell_id] if len(ids) and (ids != cell_id).any() else rows
                 index = mine[:, 1].astype(np.int64)
-                if index.max() >= len(getattr(cell, limit_attr)) or len(np.unique(index)) != len(index):
+                ordered = np.sort(index)
+                if ordered[-1] >= len(getattr(cell, limit_attr)) or (ordered[1:] == ordered[:-1]).any():
                     return False
                 writes.append((cell, kind, index, mine))
         for cell, kind, index, mine in writes:
