@@ -166,14 +166,6 @@ PIECE_LINES = ["   +0x000 x : 1", "\t+0x004 y : 2", "+0x008 z : 3", "ACL1 mem 00
                "", " ", "\r", "quit:", "Breakpoint 0 hit", "ACL1 me", "AC", "x\ry", " \r ", "ACL1 end "]
 
 
-def pattern_pieces(text: str) -> list[tuple[int, int, int, int]]:
-    out = []
-    for m in stream_module._PIECE.finditer(text):
-        kind = 1 if m.group(1) is not None else 2 if m.group(2) is not None else 0
-        out.append((kind, m.start(), m.end(), m.group(0).count("\n")))
-    return out
-
-
 @settings(max_examples=400, deadline=None)
 @given(st.lists(st.sampled_from(PIECE_LINES) | st.text(alphabet="AC1L memgindx+ \t\r0:", max_size=12),
                 max_size=30),
@@ -186,7 +178,7 @@ def test_pieces_cut_in_numpy_steps_are_the_patterns_pieces(lines, end):
     if not text:
         assert got is None
         return
-    assert list(zip(*got)) == pattern_pieces(text)
+    assert got == stream_module._pattern_pieces(text)
 
 
 # -- ACL1 vtx and tri records: one step against record by record ------------------------

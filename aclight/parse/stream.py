@@ -224,33 +224,12 @@ class CaptureParser:
     def _feed(self, text: str) -> None:
         if not text.endswith("\n"):  # no piece matches a line without its end: drop it at
             text = text[: text.rfind("\n") + 1]  # once, not retried at each character
-        line = self.lines
         self._bulk.begin(text)
-        pieces = self._bulk.pieces()
-        if pieces is not None:
-            self._feed_pieces(text, *pieces)
-            return
-        for m in _PIECE.finditer(text):
-            block = m.group(1)
-            if block is not None:
-                if self._dt is None:
-                    self._dt = self._dump_from_queue(line + 1)
-                lines = block.count("\n")
-                self._dt = self._dt.feed_block(
-                    block, line + 1, self._frame.image, self.report, self._bulk, m.start(1), lines
-                )
-                line += lines
-            elif m.group(2) is not None:
-                line = self._records(m.group(2), line)
-            else:
-                line += 1
-                self.lines = line
-                self._line(m.group(3)[:-1].removesuffix("\r"), line)
-        self._bulk.flush()
-        self.lines = line
+        self._feed_pieces(text, *(self._bulk.pieces() or _pattern_pieces(text)))
 
     def _feed_pieces(self, text: str, kinds: list, starts: list, ends: list, counts: list) -> None:
-        """`_feed`'s loop over pieces cut in numpy steps (the same pieces `_PIECE` finds)."""
+        """Every piece of `text` in order: (kind, start, end, lines) as ``_pattern_pieces``
+        or, in numpy steps, ``BulkReader.pieces`` cut it."""
         line = self.lines
         bulk, report = self._bulk, self.report
         for kind, start, end, lines in zip(kinds, starts, ends, counts):
@@ -736,6 +715,20 @@ def _cell_model(cb: _CellBuilder, floats: np.ndarray, tri_ok: np.ndarray, placem
         triangles=triangles,
         line=cb.line,
     )
+
+
+def _pattern_pieces(text: str) -> tuple[list, list, list, list]:
+    """The pieces of `text` as ``_PIECE`` finds them: (kind, start, end, lines) of each run of
+    member lines (kind 1), of `ACL1 mem|begin|end ` records (2) and of each other line (0),
+    ends past the newline. The careful reader's cut, and any chunk that is not ASCII."""
+    kinds, starts, ends, counts = [], [], [], []
+    for m in _PIECE.finditer(text):
+        kind = 1 if m.group(1) is not None else 2 if m.group(2) is not None else 0
+        kinds.append(kind)
+        starts.append(m.start())
+        ends.append(m.end())
+        counts.append(m.group(0).count("\n") if kind else 1)
+    return kinds, starts, ends, counts
 
 
 _VTX_FIELDS, _TRI_FIELDS = _RECORD_FIELDS["vtx"], _RECORD_FIELDS["tri"]
