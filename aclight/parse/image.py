@@ -329,16 +329,6 @@ class LightColumns:
         )
 
     @staticmethod
-    def concat(parts: list[LightColumns]) -> LightColumns:
-        """The rows of several column sets of one list, in order."""
-        joined = LightColumns.spans(parts)
-        if len(joined) == 1:
-            return joined[0]
-        return LightColumns(
-            parts[0].list_name, *(np.concatenate([getattr(p, a) for p in joined]) for a in "slots F I S L".split())
-        )
-
-    @staticmethod
     def spans(parts: list[LightColumns]) -> list[LightColumns]:
         """The same rows in fewer sets: consecutive rows of the same columns (the frames of
         one batch) taken as one slice, not copied."""

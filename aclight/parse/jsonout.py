@@ -95,9 +95,6 @@ class JsonWriter:
         self.out.write(f'],"lines":{lines},"diagnostics":[{parts}]}}')
 
     # -- one frame -------------------------------------------------------------------------
-    def frame_json(self, frame: FrameData, lights: list[str]) -> str:
-        return self._frame_text(frame, ",".join(lights))
-
     def _frame_text(self, frame: FrameData, lights: str) -> str:
         """The frame's JSON around the JSON of its lights (joined by commas)."""
         cells = ",".join(c.model_dump_json() for c in frame.cells) if frame.cells else ""

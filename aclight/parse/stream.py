@@ -477,10 +477,11 @@ class CaptureParser:
         its own index; otherwise record by record, which names each fault. Returns the
         last line."""
         bulk = self._bulk
-        decoded = _decode_geometry(bulk._buf, bulk._newlines, start, count)
+        starts, ends = _line_bounds(bulk._newlines, start, count)
+        decoded = _decode_geometry(bulk._buf, starts, ends)
         if decoded is None or not self._put_geometry(*decoded):
             text = bulk._text
-            for i, (a, b) in enumerate(_line_spans(bulk._newlines, start, count)):
+            for i, (a, b) in enumerate(zip(starts.tolist(), ends.tolist())):
                 self._record(text[a:b].removesuffix("\r"), line + 1 + i)
         self.lines = line + count
         return self.lines
@@ -500,7 +501,7 @@ class CaptureParser:
                 cell = cells.get(cell_id)
                 if cell is None:
                     return False
-                mine = rows[ids == cell_id] if len(ids) and (ids != cell_id).any() else rows
+                mine = rows[ids == cell_id] if (ids != cell_id).any() else rows
                 index = mine[:, 1].astype(np.int64)
                 ordered = np.sort(index)
                 if ordered[-1] >= len(getattr(cell, limit_attr)) or (ordered[1:] == ordered[:-1]).any():
@@ -738,23 +739,21 @@ _HEX_VALUE[np.frombuffer(b"abcdef", np.uint8)] = np.arange(10, 16)
 _HEX_VALUE[np.frombuffer(b"ABCDEF", np.uint8)] = np.arange(10, 16)
 
 
-def _line_spans(newlines: np.ndarray, start: int, count: int) -> list[tuple[int, int]]:
-    """(start, end before the newline) of `count` lines from offset `start`."""
-    first = int(np.searchsorted(newlines, start))
-    ends = newlines[first : first + count].tolist()
-    return list(zip([start] + [e + 1 for e in ends[:-1]], ends))
-
-
-def _decode_geometry(buf: np.ndarray, newlines: np.ndarray, start: int, count: int):
-    """The vtx rows (cell, index, x, y, z, nx, ny, nz, diffuse) and tri rows (cell, index,
-    a, b, c) of a run of `count` records from offset `start` of the chunk, as uint32; None
-    unless every record is exactly `ACL1 vtx|tri ` and its fields, each eight hex digits
-    after one space, then the line end (CRLF or LF)."""
+def _line_bounds(newlines: np.ndarray, start: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, newlines) of `count` lines from offset `start` of the chunk."""
     first = int(np.searchsorted(newlines, start))
     ends = newlines[first : first + count]
     starts = np.empty_like(ends)
     starts[0] = start
     starts[1:] = ends[:-1] + 1
+    return starts, ends
+
+
+def _decode_geometry(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray):
+    """The vtx rows (cell, index, x, y, z, nx, ny, nz, diffuse) and tri rows (cell, index,
+    a, b, c) of a run of records (lines `starts` to `ends`), as uint32; None unless every
+    record is exactly `ACL1 vtx|tri ` and its fields, each eight hex digits after one
+    space, then the line end (CRLF or LF)."""
     stop = ends - (buf[ends - 1] == 13)  # a CR before the LF
     is_vtx = buf[starts + 5] == ord("v")
     out = []
