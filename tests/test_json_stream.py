@@ -100,11 +100,11 @@ def test_several_files_are_one_document_of_captures():
 def test_lights_whose_hashes_collide_still_get_their_own_text(monkeypatch):
     # every row hashes alike when the weights are zero: only the full comparison of the
     # rows can keep two lights apart
-    from aclight.parse import jsonout
+    from aclight.parse import image
 
     data = (world_records(n_static=3, n_dynamic=1) * 2).encode()
     honest = streamed(data)
-    monkeypatch.setattr(jsonout, "_HASH_WEIGHTS", np.zeros(256, np.uint64))
+    monkeypatch.setattr(image, "ROW_WEIGHTS", np.zeros(256, np.uint64))
     assert streamed(data) == honest
 
 

@@ -239,13 +239,15 @@ def test_many_dumps_of_every_token_read_alike_on_both_paths():
 
 
 def test_texts_that_share_a_hash_are_still_told_apart(monkeypatch):
-    # with every multiplier zero the hash is the length alone: every text of a length
-    # lands in one group, and the full comparison must split them again
-    from aclight.parse import dt as dt_module
+    # with every multiplier zero every text hashes alike and lands in one group: the full
+    # comparison must split them again
+    import numpy as np
+
+    from aclight.parse import image
 
     texts = [many_dumps(MANY), many_dumps(MANY_INTS, "   +0x06c cellID           : ")]
     careful = [read(t, False) for t in texts]
-    monkeypatch.setattr(dt_module, "_MIX", dt_module._MIX * dt_module.np.uint64(0))
+    monkeypatch.setattr(image, "ROW_WEIGHTS", np.zeros(256, np.uint64))
     assert [read(t, True) for t in texts] == careful
 
 

@@ -21,7 +21,7 @@ from numpy.lib.stride_tricks import as_strided
 
 from .. import layouts
 from ..schemas import Diagnostic
-from .image import WORDS, MemoryImage
+from .image import WORDS, MemoryImage, group_rows
 from .text import excerpt
 from .values import FLT_MAX, INT_RANGES, fits, parse_float, parse_int
 
@@ -46,8 +46,6 @@ _FLOAT_CHARS = b"0123456789.+-eE"
 _FLOAT_BYTE = np.zeros(256, bool)
 _FLOAT_BYTE[list(_FLOAT_CHARS)] = True
 _LOW_BYTES = np.array([(1 << (8 * k)) - 1 for k in range(9)], np.uint64)  # the low k bytes of a word
-_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93,
-                 0x27D4EB2F165667C5], np.uint64)  # odd multipliers: a hash groups texts, never decides they are equal
 
 # The first top-level member of each struct we decode, to name a dump cdb printed without
 # its command (inside a breakpoint's command string nothing is echoed).
@@ -522,42 +520,28 @@ class BulkReader:
     def _parse_texts(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The float each text ``buf[a:b]`` reads as; NaN for a text outside the grammar.
 
-        A capture prints the same few numbers hit after hit, so texts of up to 16 bytes
-        are grouped by their bytes (two words and the length, compared in full after a
-        hash groups them) and each distinct text is parsed once."""
+        A capture prints the same few numbers hit after hit, so the texts are grouped by
+        their bytes (``_group``) and each distinct text is parsed once."""
         if len(a) < 256:
             return self._parse_run(a, b)
-        first, inverse, alone = self._group(a, b, 2)
-        out = self._parse_run(a[first], b[first])[inverse]
-        if alone.any():  # a longer text, or a hash shared by two texts: parsed by itself
-            odd = np.flatnonzero(alone)
-            out[odd] = self._parse_run(a[odd], b[odd])
-        return out
+        first, inverse = self._group(a, b, 2)
+        return self._parse_run(a[first], b[first])[inverse]
 
     def _group(self, a: np.ndarray, b: np.ndarray, n_words: int, tag: np.ndarray | None = None):
-        """The texts ``buf[a:b]`` grouped by their bytes (and `tag`, when given): (first,
-        inverse, alone), the first text of each group, each text's group, and the texts
-        that are in a group of their own whatever it says (longer than `n_words` words, or
-        a hash collision: a text belongs to its group only when its length, its tag and
-        every word equal its first's)."""
+        """The texts ``buf[a:b]`` grouped by their bytes (and `tag`, when given), as
+        ``image.group_rows`` groups rows: each text's length, tag and first `n_words`
+        words; a text longer than those words is a group of its own."""
         length = b - a
         words = self._words
-        digest = length.astype(np.uint64)
-        keys = []
+        lanes = [length.astype(np.uint64)]
         if tag is not None:
-            keys.append(tag.astype(np.uint64))
-            digest = digest + keys[0] * _MIX[-1]
+            lanes.append(tag.astype(np.uint64))
         for w in range(n_words):
-            key = words[a + 8 * w] & _LOW_BYTES[np.clip(length - 8 * w, 0, 8)]
-            keys.append(key)
-            digest = digest + key * _MIX[w]
-        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
-        inverse = inverse.ravel()
-        rep = first[inverse]
-        alone = (length > 8 * n_words) | (length != length[rep])
-        for key in keys:
-            alone |= key != key[rep]
-        return first, inverse, alone
+            lanes.append(words[a + 8 * w] & _LOW_BYTES[np.clip(length - 8 * w, 0, 8)])
+        long = length > 8 * n_words
+        if long.any():
+            lanes.append(np.where(long, np.arange(1, len(a) + 1), 0).astype(np.uint64))
+        return group_rows(np.stack(lanes, axis=1))
 
     def _parse_run(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """`_parse_texts` without the grouping: every text gathered into one run for strtod."""
@@ -590,10 +574,7 @@ class BulkReader:
         a, b = begin.ravel(), end.ravel()
         row = np.tile(np.arange(width), len(begin))
         if len(a) >= 256:
-            first, inverse, alone = self._group(a, b, 4, row)
-            odd = np.flatnonzero(alone)
-            reps = np.concatenate([first, odd])  # the texts read: one a group, the odd ones
-            inverse[odd] = len(first) + np.arange(len(odd))
+            reps, inverse = self._group(a, b, 4, row)  # the texts read: one a group
         else:
             reps, inverse = np.arange(len(a)), np.arange(len(a))
         text, cache = self._text, self._ints

@@ -254,6 +254,27 @@ class MemoryImage:
             self.out_of_range[index] = kind
 
 
+ROW_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
+"""Odd multipliers of a row hash (fixed, so output never depends on a run: the hash only
+groups rows; equal rows are decided by comparing every lane)."""
+
+
+def group_rows(lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The equal rows of `lanes` (n, k) uint64, grouped: (first, inverse), the first row of
+    each group and each row's group. Rows are grouped by a hash of their lanes, then every
+    row is compared with its group's first in full: a row that differs from it (a hash
+    collision) is a group of its own, so two distinct rows never share a group."""
+    digest = lanes @ np.resize(ROW_WEIGHTS, lanes.shape[1])  # wraps around: a hash
+    _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    same = (lanes == lanes[first[inverse]]).all(axis=1)
+    if not same.all():
+        odd = np.flatnonzero(~same)
+        inverse[odd] = len(first) + np.arange(len(odd))
+        first = np.concatenate([first, odd])
+    return first, inverse
+
+
 class RecordRun:
     """Raw records decoded together, kept only where they touch world_lights: record k holds
     ``lengths[k]`` dwords from word ``first[k]`` of the struct, its dwords being

@@ -19,15 +19,12 @@ from typing import TextIO
 
 import numpy as np
 
-from .image import _FLOAT_COLS, _INT_COLS, LightColumns, light_records
+from .image import _FLOAT_COLS, _INT_COLS, LightColumns, group_rows, light_records
 from .stream import FrameData
 from .values import spell_nonfinite
 
 _DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode
 _LIST_ORDER = {"static": 0, "dynamic": 1}
-_HASH_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
-"""Odd multipliers of a row hash (fixed, so output never depends on a run: the hash only
-groups rows; equal texts are decided by comparing every byte)."""
 _PACK9 = struct.Struct("<9d").pack
 _FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
 _WRITE_BATCH = 32
@@ -188,16 +185,7 @@ class JsonWriter:
         lanes[:, 1 : 1 + nf] = cols.F.view(np.uint64)[:, _FLOAT_INDEX]
         lanes[:, 1 + nf : 1 + nf + ni] = cols.I.view(np.uint64)[:, _INT_COLS]
         lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
-        # Rows are grouped by a hash of their lanes, then every row is compared with its
-        # group's first in full: two distinct lights never share a text.
-        digest = lanes @ np.resize(_HASH_WEIGHTS, lanes.shape[1])  # wraps around: a hash
-        _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
-        inverse = inverse.ravel()
-        same = (lanes == lanes[first[inverse]]).all(axis=1)
-        if not same.all():  # a hash collision: those rows are their own groups
-            odd = np.flatnonzero(~same)
-            inverse[odd] = len(first) + np.arange(len(odd))
-            first = np.concatenate([first, odd])
+        first, inverse = group_rows(lanes)  # two distinct lights never share a text
         keys = [lanes[f].tobytes() for f in first.tolist()]
         missing = [k for k, b in enumerate(keys) if b not in self._templates]
         if missing:
