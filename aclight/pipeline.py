@@ -37,7 +37,7 @@ from .evaluate import (
     CAUSES, STEP, Cause, FrameEvaluation, GroundTruth, SceneAssembler, WallBrightness, WallComparison,
     WallExplanation, WallPlace, compare, difference_causes, evaluate_frame, group_causes,
 )
-from .parse import FrameStream, open_capture
+from .parse import FrameStream, open_capture, to_model
 from .parse.stream import FrameData
 from .parse import read_capture as _read_whole
 from .schemas import Capture, Cell, Diagnostic, Frame
@@ -98,13 +98,11 @@ def open_frames(path: str, on_error: OnError | str = OnError.COLLECT) -> Iterato
 
 
 def _frames(stream: FrameStream, path: str) -> Iterator[Frame]:
-    try:
-        yield from stream
-    except OSError as exc:
-        raise InputError(f"{path}: read failed ({exc.strerror or exc})") from None
+    return map(to_model, _frame_data(stream, path))
 
 
 def _frame_data(stream: FrameStream, path: str) -> Iterator[FrameData]:
+    """The capture's decoded frames; a failed read is an InputError naming the file."""
     try:
         yield from stream.iter_data()
     except OSError as exc:
