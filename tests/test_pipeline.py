@@ -178,3 +178,25 @@ def test_diff_of_two_captures_on_the_command_line_reports_what_changed():
     header = {f["name"]: (f["a"], f["b"]) for f in doc["frame_fields"]}
     assert header["num_dynamic_lights"] == (a.num_dynamic_lights, b.num_dynamic_lights) == (1, 2)
     assert doc["summary"]["lights_a"] == len(a.lights) and doc["summary"]["lights_b"] == len(b.lights)
+
+
+def test_a_read_that_fails_midway_is_an_input_error_naming_the_file(monkeypatch):
+    # decoded frames (eval's stream) and model frames (diff A B's) alike
+    import io
+
+    from aclight.errors import InputError
+    from aclight.parse import FrameStream
+
+    class Failing(io.RawIOBase):
+        def readable(self):
+            return True
+
+        def readinto(self, b):
+            raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(pipeline, "open_capture", lambda path, on_error=None: FrameStream(Failing(), path))
+    with pytest.raises(InputError, match="bad.log: read failed"):
+        pipeline.stream_scene("bad.log", None)
+    with pytest.raises(InputError, match="bad.log: read failed"):
+        with pipeline.open_frames("bad.log") as (_, frames):
+            list(frames)
