@@ -664,9 +664,7 @@ def method_benchmark(
             if auto_row is not None and best is not None and best.median_s * 2 * HEAD_TO_HEAD_RUNS <= budget_s:
                 best_fn = lambda name=best.method, engine=engine: METHODS[name](scene, options, engine)  # noqa: E731
                 auto_fn = lambda engine=engine: choose(scene, options, tolerance, engine).run(scene, options)  # noqa: E731
-                pairs_of_runs = [(_timed(auto_fn, 1)[0][0], _timed(best_fn, 1)[0][0])
-                                 for _ in range(max(HEAD_TO_HEAD_RUNS, runs))]
-                head = (statistics.median(a for a, _ in pairs_of_runs), statistics.median(b for _, b in pairs_of_runs))
+                head = _alternating(auto_fn, best_fn, max(HEAD_TO_HEAD_RUNS, runs))
                 rows[rows.index(auto_row)] = dataclasses.replace(auto_row, head_to_head=head)
             if engine == "retail" and build is not None and build.library is not None:
                 from . import refbake
@@ -683,9 +681,7 @@ def method_benchmark(
                 assert exact_median is not None
                 culled_fn = lambda: METHODS["culled"](scene, options, "retail")  # noqa: E731
                 native_fn = lambda: refbake.run(build.library, refbake.prepare(scene, options))  # noqa: E731
-                pairs_of_runs = [(_timed(culled_fn, 1)[0][0], _timed(native_fn, 1)[0][0])
-                                 for _ in range(max(HEAD_TO_HEAD_RUNS, runs))]
-                head = (statistics.median(a for a, _ in pairs_of_runs), statistics.median(b for _, b in pairs_of_runs))
+                head = _alternating(culled_fn, native_fn, max(HEAD_TO_HEAD_RUNS, runs))
                 rows.append(MethodRow(
                     scene=scene_name, method=REFERENCE, vertices=scene.n_vertices, lights=n_lights,
                     runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
@@ -696,6 +692,15 @@ def method_benchmark(
                          " pairs a vertex", engine="retail", head_to_head=head,
                 ))
     return rows
+
+
+def _alternating(fn_a, fn_b, runs: int) -> tuple[float, float]:
+    """Median times of `fn_a` and `fn_b` run one after the other `runs` times: what the
+    machine does meanwhile weighs on both alike."""
+    import statistics
+
+    pairs = [(_timed(fn_a, 1)[0][0], _timed(fn_b, 1)[0][0]) for _ in range(runs)]
+    return statistics.median(a for a, _ in pairs), statistics.median(b for _, b in pairs)
 
 
 def _repeat(fn, runs: int, budget_s: float) -> tuple[list[float], object]:
