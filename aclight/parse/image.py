@@ -193,13 +193,6 @@ class MemoryImage:
         self._pending.append((rel // 4, raw, line))
         self.touched = True
 
-    def put_run(
-        self, addresses: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray
-    ) -> None:
-        """Many records at once: record k holds lengths[k] dwords from addresses[k]."""
-        run, kept = RecordRun.of(addresses, lengths, words, lines)
-        self.put_records(run, 0, kept[-1])
-
     def put_records(self, run: RecordRun, lo: int, hi: int) -> None:
         """Records lo to hi of `run` (decoded with the records of other hits): the image
         keeps only the range, and the batch's words are gathered in one step."""
