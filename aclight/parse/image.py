@@ -271,25 +271,20 @@ def group_rows(lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class RecordRun:
     """Raw records decoded together, kept only where they touch world_lights: record k holds
     ``lengths[k]`` dwords from word ``first[k]`` of the struct, its dwords being
-    ``word_at[k]:word_at[k + 1]`` of `words`, each with the word it lands on (`local`) and
-    its line. A run of a scripted capture holds the records of many hits; each image keeps
-    the range of records that are its own, so a batch gathers its words in a few slices."""
+    ``word_at[k]:word_at[k + 1]`` of `words`, on line ``lines[k]``. A run of a scripted
+    capture holds the records of many hits; each image keeps the range of records that are
+    its own, so a batch gathers its words in a few slices."""
 
-    __slots__ = ("first", "lengths", "words", "local", "lines", "word_at")
+    __slots__ = ("first", "lengths", "words", "lines", "word_at")
 
     def __init__(self, first: np.ndarray, lengths: np.ndarray, words: np.ndarray, lines: np.ndarray) -> None:
         self.first = first
         self.lengths = lengths
         self.words = words
+        self.lines = lines.astype(np.int32)
         word_at = np.zeros(len(first) + 1, np.int64)
         np.cumsum(lengths, out=word_at[1:])
         self.word_at = word_at.tolist()
-        # int32 halves the memory traffic; a record kept starts before the struct's end
-        # and ends past its start, so the word of each of its dwords is a small number.
-        self.local = np.repeat((first - word_at[:-1]).astype(np.int32), lengths) + np.arange(
-            len(words), dtype=np.int32
-        )
-        self.lines = np.repeat(lines.astype(np.int32), lengths)
 
     def __len__(self) -> int:
         return len(self.first)
@@ -309,6 +304,68 @@ class RecordRun:
             words = words[np.repeat(keep, lengths)]
             rel, lengths, lines = rel[keep], lengths[keep], lines[keep]
         return RecordRun(rel // 4, lengths, words, lines), kept
+
+
+@dataclass
+class _Records:
+    """The raw records of a batch of hits, in the order they were read: record k lands on
+    word ``first[k]`` of hit ``hit[k]``'s struct, holds ``lengths[k]`` dwords (``words``
+    from ``offsets[k]``) and is on line ``lines[k]``."""
+
+    first: np.ndarray
+    lengths: np.ndarray
+    hit: np.ndarray
+    lines: np.ndarray
+    words: np.ndarray
+    offsets: np.ndarray
+
+    def subset(self, keep: np.ndarray) -> _Records:
+        lengths = self.lengths[keep]
+        starts = np.cumsum(lengths) - lengths
+        at = np.repeat(self.offsets[keep] - starts, lengths) + np.arange(int(lengths.sum()))
+        return _Records(self.first[keep], lengths, self.hit[keep], self.lines[keep], self.words[at], starts)
+
+
+def _batch_records(images: list[MemoryImage], take: bool) -> _Records | None:
+    """Every raw record the images hold back, gathered in a few slices (the records of
+    consecutive hits lie side by side in their run); `take` empties the images of them.
+    None when there are none."""
+    pieces: list[tuple[RecordRun, int, int, int]] = []
+    for b, img in enumerate(images):
+        if img._pending:
+            p = img._pending
+            if take:
+                img._pending = []
+            run = RecordRun(
+                np.array([x[0] for x in p], np.int64),
+                np.array([len(x[1]) // 4 for x in p], np.int64),
+                np.frombuffer(b"".join(x[1] for x in p), ">u4").astype(np.uint32),
+                np.array([x[2] for x in p], np.int32),
+            )
+            pieces.append((run, 0, len(p), b))
+        pieces += [(run, lo, hi, b) for run, lo, hi in img._runs]
+        if take:
+            img._runs = []
+    if not pieces:
+        return None
+    stretches: list[list] = []
+    for run, lo, hi, _ in pieces:
+        if stretches and stretches[-1][0] is run and stretches[-1][2] == lo:
+            stretches[-1][2] = hi
+        else:
+            stretches.append([run, lo, hi])
+
+    def gather(name: str, by_word: bool):
+        parts = []
+        for run, lo, hi in stretches:
+            a, z = (run.word_at[lo], run.word_at[hi]) if by_word else (lo, hi)
+            parts.append(getattr(run, name)[a:z])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    lengths = gather("lengths", False)
+    hit = np.repeat(np.array([b for *_, b in pieces], np.int64), [hi - lo for _, lo, hi, _ in pieces])
+    return _Records(gather("first", False), lengths, hit, gather("lines", False), gather("words", True),
+                    np.cumsum(lengths) - lengths)
 
 
 @dataclass
@@ -489,63 +546,115 @@ class _Reader:
 def _flush(images: list[MemoryImage], state, bits, line) -> None:
     """Write every image's pending raw dwords into the stacked arrays, in one step; a later
     dump of a word replaces an earlier one."""
-    pieces: list[tuple[RecordRun, int, int, int]] = []
-    for b, img in enumerate(images):
-        if img._pending:
-            p, img._pending = img._pending, []
-            img._runs.append((RecordRun(
-                np.array([x[0] for x in p], np.int64),
-                np.array([len(x[1]) // 4 for x in p], np.int64),
-                np.frombuffer(b"".join(x[1] for x in p), ">u4").astype(np.uint32),
-                np.array([x[2] for x in p], np.int32),
-            ), 0, len(p)))
-        pieces += [(run, lo, hi, b) for run, lo, hi in img._runs]
-        img._runs = []
-    if not pieces:
-        return
-    # The records of consecutive hits lie side by side in their run: one slice for each
-    # stretch, whichever hits it spans.
-    stretches: list[list] = []
-    for run, lo, hi, _ in pieces:
-        if stretches and stretches[-1][0] is run and stretches[-1][2] == lo:
-            stretches[-1][2] = hi
-        else:
-            stretches.append([run, lo, hi])
+    records = _batch_records(images, take=True)
+    if records is not None:
+        for b, local, at, text in _scatter(records, state, bits, line):
+            images[b].nonfinite.append((local, at, text))
 
-    def gather(name: str, by_word: bool):
-        parts = []
-        for run, lo, hi in stretches:
-            a, z = (run.word_at[lo], run.word_at[hi]) if by_word else (lo, hi)
-            parts.append(getattr(run, name)[a:z])
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
-    local_starts, lengths = gather("first", False), gather("lengths", False)
-    words, lines, local = gather("words", True), gather("lines", True), gather("local", True)
-    base = np.array([b * WORDS for _, _, _, b in pieces], np.int64)
-    row_base = np.repeat(base, [hi - lo for _, lo, hi, _ in pieces])
+def _scatter(rec: _Records, state, bits, line) -> list[tuple[int, int, int, str]]:
+    """Write `rec` into the stacked arrays (a later dump of a word replaces an earlier
+    one); returns (hit, word, line, dword) of each float word that holds NaN or infinity."""
+    n_words = len(rec.words)
     # a platform-sized index: numpy scatters with it without converting it each time
-    index = local.astype(np.intp) + np.repeat(
-        base, [run.word_at[hi] - run.word_at[lo] for run, lo, hi, _ in pieces]
-    )
-    starts = local_starts + row_base
-    inside = bool((local_starts >= 0).all() and (local_starts + lengths <= WORDS).all())
-    keep = None if inside else (local >= 0) & (local < WORDS)  # a record running past the struct's end
+    index = np.repeat((rec.first + rec.hit * WORDS - rec.offsets).astype(np.intp), rec.lengths)
+    index += np.arange(n_words, dtype=np.intp)
+    words, lines = rec.words, np.repeat(rec.lines, rec.lengths)
+    inside = bool((rec.first >= 0).all() and (rec.first + rec.lengths <= WORDS).all())
+    keep = None
+    if not inside:  # a record running past either end of the struct
+        local = index - np.repeat(rec.hit * WORDS, rec.lengths)
+        keep = (local >= 0) & (local < WORDS)
+    starts = rec.first + rec.hit * WORDS
     order = np.argsort(starts, kind="stable")
-    if len(starts) > 1 and ((starts + lengths)[order][:-1] > starts[order][1:]).any():
+    if len(starts) > 1 and ((starts + rec.lengths)[order][:-1] > starts[order][1:]).any():
         # Overlapping dumps of one hit: keep each word's last occurrence.
         _, last = np.unique(index[::-1], return_index=True)
         chosen = np.zeros(len(index), bool)
         chosen[len(index) - 1 - last] = True
         keep = chosen if keep is None else keep & chosen
     if keep is not None and not keep.all():
-        index, words, lines, local = index[keep], words[keep], lines[keep], local[keep]
+        index, words, lines = index[keep], words[keep], lines[keep]
     state.reshape(-1)[index] = EXACT
     bits.reshape(-1)[index] = words
     line.reshape(-1)[index] = lines
     maybe = np.flatnonzero((words & 0x7F800000) == 0x7F800000)  # NaN or infinity as a float
-    for k in maybe[_FLOAT_WORD[local[maybe]]].tolist():
-        img = images[int(index[k]) // WORDS]
-        img.nonfinite.append((int(local[k]), int(lines[k]), f"0x{int(words[k]):08x}"))
+    found = []
+    for k in maybe.tolist():
+        hit, local = divmod(int(index[k]), WORDS)
+        if _FLOAT_WORD[local]:
+            found.append((hit, local, int(lines[k]), f"0x{int(words[k]):08x}"))
+    return found
+
+
+_SLOTS = layouts.STATIC_CAPACITY + layouts.DYNAMIC_CAPACITY
+_STATIC_END = _STATIC0 + layouts.STATIC_CAPACITY * _LIGHT_WORDS
+_DYNAMIC_END = _DYNAMIC0 + layouts.DYNAMIC_CAPACITY * _LIGHT_WORDS
+
+
+@dataclass
+class _SlotRecords:
+    """A batch of hits each of whose records is a whole light slot or lies outside the
+    slots, no slot dumped twice in a hit (what the scripts write): each slot's words are
+    read from its record where it lies, with no per-hit image of the slots."""
+
+    words: np.ndarray
+    """The batch's dwords, then a slot of zeros that stands for a slot not dumped."""
+    start: np.ndarray
+    """(hits, static then dynamic slots): the first word of each slot's record in `words`."""
+    line: np.ndarray
+    """(hits, slots): the line of each slot's record, 0 for none."""
+    header: _Records | None
+    """The records outside the slots."""
+
+    @property
+    def missing(self) -> int:
+        return len(self.words) - _LIGHT_WORDS
+
+    @staticmethod
+    def of(images: list[MemoryImage]) -> _SlotRecords | None:
+        """None when anything of the batch needs the image: a printed or damaged word, a
+        record over part of a slot, a slot dumped twice, a float word holding NaN or
+        infinity (each is decoded, and said, word by word)."""
+        if any(img.written or img._pending or img._blocks or img.has_printed for img in images):
+            return None
+        rec = _batch_records(images, take=False)
+        if rec is None:
+            return None
+        first, lengths = rec.first, rec.lengths
+        end = first + lengths
+        outside = (first >= 0) & (end <= WORDS) & (
+            (end <= _STATIC0) | ((first >= _STATIC_END) & (end <= _DYNAMIC0)) | (first >= _DYNAMIC_END)
+        )
+        slot = np.full(len(first), -1, np.int64)
+        offset = 0
+        for _, _, base, capacity in _LISTS:
+            rel = first - base
+            whole = (lengths == _LIGHT_WORDS) & (rel >= 0) & (rel % _LIGHT_WORDS == 0) & (
+                rel < capacity * _LIGHT_WORDS
+            )
+            slot[whole] = offset + rel[whole] // _LIGHT_WORDS
+            offset += capacity
+        is_slot = slot >= 0
+        if not (outside | is_slot).all():
+            return None
+        maybe = np.flatnonzero((rec.words & 0x7F800000) == 0x7F800000)
+        if len(maybe):
+            k = np.searchsorted(rec.offsets, maybe, side="right") - 1
+            if _FLOAT_WORD[first[k] + maybe - rec.offsets[k]].any():
+                return None
+        n = len(images)
+        words = np.concatenate([rec.words, np.zeros(_LIGHT_WORDS, np.uint32)])
+        start = np.full(n * _SLOTS, len(rec.words), np.int64)
+        key = rec.hit[is_slot] * _SLOTS + slot[is_slot]
+        at = rec.offsets[is_slot]
+        start[key] = at
+        if (start[key] != at).any():
+            return None  # a slot dumped twice: the image decides which words stand
+        line = np.zeros(n * _SLOTS, np.int32)
+        line[key] = rec.lines[is_slot]
+        header = rec.subset(outside) if outside.any() else None
+        return _SlotRecords(words, start.reshape(n, _SLOTS), line.reshape(n, _SLOTS), header)
 
 
 MAX_BATCH = 128
@@ -572,19 +681,38 @@ def decode_batch(
     its light. Also returns every plain light of the batch per list, for checks that run
     over all of them at once.
     """
+    direct = _SlotRecords.of(images)
+    if direct is not None:
+        done = _decode(images, report, direct)
+        if done is not None:
+            for img in images:
+                img._runs = []
+            return done
+    return _decode(images, report, None)
+
+
+def _decode(
+    images: list[MemoryImage], report: Callable[[Diagnostic], None], direct: _SlotRecords | None
+) -> tuple[list[WorldState], dict[str, LightColumns]] | None:
+    """`decode_batch` from the stacked images, or, given `direct`, with each light read
+    from its record: None then, having said nothing, when anything of the batch is not
+    plain (the stacked images name it)."""
     n = len(images)
     state = np.zeros((n, WORDS), np.uint8)
     bits = np.zeros((n, WORDS), np.uint32)
     printed = np.zeros((n, WORDS), np.float64)
     line = np.zeros((n, WORDS), np.int32)
-    for b, img in enumerate(images):
-        if img._blocks:
-            img._arrays()
-        if img.written:
-            state[b], bits[b], printed[b], line[b] = img.state, img.bits, img.printed, img.line
-    _flush(images, state, bits, line)
-    for b, img in enumerate(images):  # the per-hit views the careful path reads
-        img.state, img.bits, img.printed, img.line = state[b], bits[b], printed[b], line[b]
+    if direct is None:
+        for b, img in enumerate(images):
+            if img._blocks:
+                img._arrays()
+            if img.written:
+                state[b], bits[b], printed[b], line[b] = img.state, img.bits, img.printed, img.line
+        _flush(images, state, bits, line)
+        for b, img in enumerate(images):  # the per-hit views the careful path reads
+            img.state, img.bits, img.printed, img.line = state[b], bits[b], printed[b], line[b]
+    elif direct.header is not None:
+        _scatter(direct.header, state, bits, line)  # its float words are finite: checked
     flat_state, flat_bits, flat_printed = state.reshape(-1), bits.reshape(-1), printed.reshape(-1)
 
     any_printed = any(img.has_printed for img in images)
@@ -620,6 +748,8 @@ def decode_batch(
     plain_head = ((head_state == EXACT) | (head_state == PRINTED)).all(axis=1) & np.isfinite(
         head_floats
     ).all(axis=1)
+    if direct is not None and not plain_head.all():
+        return None
     headers: list[tuple] = []
     head_values = head_floats.tolist()
     head_int_list = head_ints.tolist()
@@ -653,7 +783,12 @@ def decode_batch(
             name: dumped[b] if b in dumped else np.arange(sizes[b])
             for (name, *_), (sizes, dumped) in zip(_LISTS, decoded_slots)
         }
+    if direct is not None and not all(
+        0 <= h[4 + k] <= capacity for h in headers for k, (*_, capacity) in enumerate(_LISTS)
+    ):
+        return None
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
+        list_offset = k * layouts.STATIC_CAPACITY  # its slots' columns in `direct.start`
         counts = [h[4 + k] for h in headers]
 
         def dumped_slots(b: int) -> np.ndarray:
@@ -683,12 +818,25 @@ def decode_batch(
             slot_of[frame_of == b] = slots
         if not len(slot_of):
             continue
-        W = (frame_of * WORDS + first + slot_of * _LIGHT_WORDS)[:, None] + _ALL_WORDS
-        S = flat_state[W]
-        F = floats_at(W)
-        I = np.zeros(W.shape, np.int64)
-        I[:, _INT_COLS] = ints_at(W[:, _INT_COLS])
-        L = line.reshape(-1)[W]
+        if direct is None:
+            W = (frame_of * WORDS + first + slot_of * _LIGHT_WORDS)[:, None] + _ALL_WORDS
+            S = flat_state[W]
+            F = floats_at(W)
+            I = np.zeros(W.shape, np.int64)
+            I[:, _INT_COLS] = ints_at(W[:, _INT_COLS])
+            L = line.reshape(-1)[W]
+        else:
+            where = list_offset + slot_of
+            at = direct.start[frame_of, where]
+            if (at == direct.missing).any():
+                return None
+            raw = direct.words[at[:, None] + _ALL_WORDS]
+            S = np.full(raw.shape, EXACT, np.uint8)
+            with np.errstate(invalid="ignore"):  # an int field's bits may read as a NaN
+                F = raw.view(np.float32).astype(np.float64)
+            I = np.zeros(raw.shape, np.int64)
+            I[:, _INT_COLS] = raw[:, _INT_COLS].view(np.int32)
+            L = np.repeat(direct.line[frame_of, where][:, None], raw.shape[1], axis=1)
         kind = I[:, _COL["info.type"]]
         none = S == NONE
         present = ~none.all(axis=1)  # the slot holds some word of the light
@@ -703,6 +851,8 @@ def decode_batch(
         odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
         if odd.any():  # NaN or infinity in a captured float field
             plain &= ~(odd & ~none).any(axis=1)
+        if direct is not None and not plain.all():
+            return None
         if plain.all():  # the usual case: no light with a problem, nothing to copy
             cols = LightColumns(list_name, slot_of, F, I, S, L)
             bounds = np.searchsorted(frame_of, np.arange(n + 1))
