@@ -111,7 +111,7 @@ RECORDS = world_records(n_static=3, n_dynamic=1)
 def read_records(text: str, monkeypatch, one_step: bool) -> str:
     with monkeypatch.context() as m:
         if not one_step:
-            m.setattr(stream_module, "_decode_mem_records", lambda block: None)
+            m.setattr(stream_module, "_decode_mem_records", lambda *args: None)
         return read(text, True)
 
 

@@ -394,10 +394,7 @@ class LightColumns:
         return (self.S[:, j] != NONE) & (self.I[:, j] != 0)
 
     def rows(self, lo: int, hi: int) -> LightColumns:
-        return LightColumns(
-            self.list_name, self.slots[lo:hi], self.F[lo:hi], self.I[lo:hi], self.S[lo:hi],
-            self.L[lo:hi], (self, lo, hi),
-        )
+        return _LightRows(self, lo, hi)
 
     @staticmethod
     def spans(parts: list[LightColumns]) -> list[LightColumns]:
@@ -439,6 +436,28 @@ class LightColumns:
     def models(self) -> list[Light]:
         """One model per light, with the path its list gives it (§1)."""
         return [light_model(r) for r in light_records(self)]
+
+
+class _LightRows(LightColumns):
+    """Rows lo to hi of larger columns, sliced when read: a batch's columns are cut into
+    the lights of each of its frames, most of which are only counted or written out."""
+
+    def __init__(self, whole: LightColumns, lo: int, hi: int) -> None:
+        self.list_name = whole.list_name
+        self.within = (whole, lo, hi)
+
+    def __len__(self) -> int:
+        return self.within[2] - self.within[1]
+
+    def _part(self, name: str) -> np.ndarray:
+        whole, lo, hi = self.within
+        return getattr(whole, name)[lo:hi]
+
+    slots = property(lambda self: self._part("slots"))
+    F = property(lambda self: self._part("F"))
+    I = property(lambda self: self._part("I"))  # noqa: E741
+    S = property(lambda self: self._part("S"))
+    L = property(lambda self: self._part("L"))
 
 
 @dataclass

@@ -239,7 +239,7 @@ class CaptureParser:
                 self._dt = self._dt.feed_block(text[start:end], line + 1, self._frame.image, report, bulk, start, lines)
                 line += lines
             elif kind == 2:
-                line = self._records(text[start:end], line)
+                line = self._records(text, start, end, lines, line)
             elif kind == 3:
                 line = self._geometry(start, lines, line)
             else:
@@ -438,14 +438,21 @@ class CaptureParser:
         self._dt = DtDump(struct=struct, base=parse_address(address_text), line=line)
 
     # -- the project's own records -------------------------------------------------------
-    def _records(self, block: str, line: int) -> int:
-        """A run of `ACL1 mem`, `begin` and `end` records, the bulk of a scripted capture;
-        returns the last line. The mem records of the whole run are decoded in one step,
-        then handed to the frame each belongs to as the begin records go by."""
-        self._bulk.flush()  # dt blocks read before these records are written before them
-        decoded = _decode_mem_records(block)
+    def _records(self, text: str, start: int, end: int, count: int, line: int) -> int:
+        """A run of `ACL1 mem`, `begin` and `end` records (`count` lines from offset `start`
+        of the chunk `text`), the bulk of a scripted capture; returns the last line. The mem
+        records of the whole run are decoded in one step, then handed to the frame each
+        belongs to as the begin records go by."""
+        bulk = self._bulk
+        bulk.flush()  # dt blocks read before these records are written before them
+        if bulk._buf is not None and bulk._ascii:  # the chunk's bytes are at hand
+            _, newlines = _line_bounds(bulk._newlines, start, count)
+            decoded = _decode_mem_records(text, start, bulk._buf[start:end].copy(), newlines - start)
+        else:
+            block = text[start:end]
+            decoded = _decode_mem_records(block, 0) if block.isascii() else None
         if decoded is None:
-            texts = block.split("\n")
+            texts = text[start:end].split("\n")
             texts.pop()
             for i, text in enumerate(texts):
                 self._record(text.removesuffix("\r"), line + 1 + i)
@@ -654,7 +661,8 @@ class CaptureParser:
         if frame.empty and not force:
             if site and frame.trigger:
                 trigger = f"{trigger} ({frame.trigger})"
-            self._frame = _FrameBuilder(line=line, trigger=trigger or frame.trigger, site=site or frame.site)
+            # nothing holds an empty frame: it is reopened here, not made anew
+            frame.line, frame.trigger, frame.site = line, trigger or frame.trigger, site or frame.site
         else:
             cells = [self._finish_cell(c) for c in frame.cells.values()]
             self._out.append((frame, self.frames_emitted, [c for c in cells if c is not None]))
@@ -779,26 +787,26 @@ def _decode_geometry(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray):
     return out[0], out[1]
 
 
-def _decode_mem_records(block: str):
+def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, ends: np.ndarray | None = None):
     """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `)
-    decoded in one step: (lines, the lines that are not mem records and their texts,
-    addresses, dword counts, dwords of the mem records); None when any mem record is not well formed,
-    leaving the run to the record-by-record path that names the fault.
+    from offset `at` of ASCII `source` decoded in one step: (lines, the lines that are not
+    mem records and their texts, addresses, dword counts, dwords of the mem records); None
+    when any mem record is not well formed, leaving the run to the record-by-record path
+    that names the fault. `text` is a copy of the run's bytes (it is written over) and
+    `ends` its newlines, when the caller has them; else the run is all of `source`.
 
     Well formed: `ACL1 mem `, then the address and each dword as eight hex digits, one
     space before each, and nothing else before the line end (CRLF or LF).
     """
-    if not block.isascii():
-        return None
-    raw = bytearray(block.encode("ascii"))
-    text = np.frombuffer(raw, np.uint8)
-    ends = np.flatnonzero(text == 10)
+    if text is None:
+        text = np.frombuffer(bytearray(source.encode("ascii")), np.uint8)
+        ends = np.flatnonzero(text == 10)
     starts = np.empty_like(ends)
     starts[0] = 0
     starts[1:] = ends[:-1] + 1
     is_mem = text[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
     other = np.flatnonzero(~is_mem).tolist()
-    other_texts = [block[starts[o] : ends[o]] for o in other]
+    other_texts = [source[at + starts[o] : at + ends[o]] for o in other]
     s = starts[is_mem]
     e = ends[is_mem]
     cr = text[e - 1] == 13  # a CR before the LF
@@ -820,7 +828,7 @@ def _decode_mem_records(block: str):
     for o in other:
         text[starts[o] : ends[o]] = 32
     try:
-        decoded = bytes.fromhex(raw.decode("ascii"))
+        decoded = bytes.fromhex(str(memoryview(text), "ascii"))
     except ValueError:
         return None
     if len(decoded) != 4 * n_tokens:
