@@ -98,6 +98,9 @@ def kernel(positions, normals, cell_start, rotations, origins, cell_entries, ent
     box = np.empty((4, 3))
     soa = np.empty((11, n_entries))
     kind = np.empty(n_entries, np.int64)
+    bp = np.empty((12, block))  # a block's vertices: cell-frame P and N, landblock P and N̂
+    bs = np.empty((6, block))  # and its sums: light sum, then outside
+    normal_ok = np.empty(block, np.bool_)
     pairs = 0
     screened = 0
     for c in range(n_cells):
@@ -197,6 +200,7 @@ def kernel(positions, normals, cell_start, rotations, origins, cell_entries, ent
                 if not fast:
                     break
             if fast:
+                nblk = b1 - b0
                 for j in range(nb):
                     e = cand[j]
                     soa[0, j], soa[1, j], soa[2, j] = loc[e, 0], loc[e, 1], loc[e, 2]
@@ -204,64 +208,67 @@ def kernel(positions, normals, cell_start, rotations, origins, cell_entries, ent
                     soa[6, j], soa[7, j], soa[8, j] = params[e, 5], params[e, 6], params[e, 7]
                     soa[9, j], soa[10, j] = min_distance[e], scale[e]
                     kind[j] = 0 if in_sum[e] else 1
-                for v in range(b0, b1):
-                    i = v - v0
-                    if not finite[i] or (nan_zero and zero[i]):
+                # the block's vertices side by side, one array a coordinate, and its sums:
+                # each light is then taken over the whole block in a loop with no branch,
+                # which the compiler turns into vector instructions. A pair whose gate fails
+                # adds +0.0, which leaves a sum as it was (a sum is never -0.0), so every
+                # vertex's sum is exact's, term by term in the same order.
+                for i in range(nblk):
+                    r = b0 - v0 + i
+                    bp[0, i], bp[1, i], bp[2, i] = lp[r, 0], lp[r, 1], lp[r, 2]
+                    bp[3, i], bp[4, i], bp[5, i] = ln[r, 0], ln[r, 1], ln[r, 2]
+                    for k in range(6):
+                        bs[k, i] = 0.0
+                if hw_here or has_sun:
+                    for i in range(nblk):
+                        v = b0 + i
+                        r = v - v0
+                        unit_normal(normals, v, r, finite[r], zero, have_un, un)
+                        bp[6, i], bp[7, i], bp[8, i] = positions[v, 0], positions[v, 1], positions[v, 2]
+                        bp[9, i], bp[10, i], bp[11, i] = un[r, 0], un[r, 1], un[r, 2]
+                        normal_ok[i] = not zero[r]
+                for j in range(nb):
+                    lx, ly, lz, reach, intensity = soa[0, j], soa[1, j], soa[2, j], soa[4, j], soa[5, j]
+                    c0, c1, c2 = soa[6, j], soa[7, j], soa[8, j]
+                    passed = 0
+                    if kind[j] == 0:
+                        for i in range(nblk):
+                            n_dot_d, d2, d = point_geometry(bp[0, i], bp[1, i], bp[2, i], bp[3, i], bp[4, i],
+                                                            bp[5, i], lx, ly, lz)
+                            w = bake_point_weight(n_dot_d, d, True)
+                            g = bake_point_gate(w, d, reach)
+                            sc = bake_point_falloff(w, d2, d, reach, intensity)
+                            bs[0, i] += bake_point_channel(sc, g, c0)
+                            bs[1, i] += bake_point_channel(sc, g, c1)
+                            bs[2, i] += bake_point_channel(sc, g, c2)
+                            passed += 1 if g else 0
+                    else:
+                        low, factor = soa[9, j], soa[10, j]
+                        for i in range(nblk):
+                            n_dot_d, d2, d = point_geometry(bp[6, i], bp[7, i], bp[8, i], bp[9, i], bp[10, i],
+                                                            bp[11, i], lx, ly, lz)
+                            g = hardware_point_gate(d, reach, normal_ok[i])
+                            sc = hardware_point_falloff(n_dot_d, d, intensity, low)
+                            bs[3, i] += factor * (sc * c0) if g else 0.0
+                            bs[4, i] += factor * (sc * c1) if g else 0.0
+                            bs[5, i] += factor * (sc * c2) if g else 0.0
+                            passed += 1 if g else 0
+                    pairs += passed
+                    screened += nblk - passed
+                for i in range(nblk):
+                    v = b0 + i
+                    r = v - v0
+                    if not finite[r] or (nan_zero and zero[r]):
                         for k in range(3):
                             total[0, v, k] = np.nan
                             color[0, v, k] = np.nan
                         continue
-                    if hw_here or has_sun:
-                        unit_normal(normals, v, i, finite[i], zero, have_un, un)
-                    px, py, pz, nx, ny, nz = lp[i, 0], lp[i, 1], lp[i, 2], ln[i, 0], ln[i, 1], ln[i, 2]
-                    a0, a1, a2 = 0.0, 0.0, 0.0
-                    o0, o1, o2 = 0.0, 0.0, 0.0
-                    full = False
-                    for j in range(nb):
-                        if kind[j] == 0:
-                            if full:
-                                continue
-                            dx, dy, dz = soa[0, j] - px, soa[1, j] - py, soa[2, j] - pz
-                            if not dx * dx + dy * dy + dz * dz < soa[3, j]:
-                                screened += 1
-                                continue
-                            n_dot_d, d2, d = point_geometry(px, py, pz, nx, ny, nz, soa[0, j], soa[1, j],
-                                                            soa[2, j])
-                            w = bake_point_weight(n_dot_d, d, True)
-                            if not bake_point_gate(w, d, soa[4, j]):
-                                screened += 1
-                                continue
-                            pairs += 1
-                            sc = bake_point_falloff(w, d2, d, soa[4, j], soa[5, j])
-                            a0 += bake_point_channel(sc, True, soa[6, j])
-                            a1 += bake_point_channel(sc, True, soa[7, j])
-                            a2 += bake_point_channel(sc, True, soa[8, j])
-                            if saturating and a0 >= 1.0 and a1 >= 1.0 and a2 >= 1.0:
-                                full = True
-                        else:
-                            wx, wy, wz = positions[v, 0], positions[v, 1], positions[v, 2]
-                            dx, dy, dz = soa[0, j] - wx, soa[1, j] - wy, soa[2, j] - wz
-                            if not dx * dx + dy * dy + dz * dz < soa[3, j]:
-                                screened += 1
-                                continue
-                            n_dot_d, d2, d = point_geometry(wx, wy, wz, un[i, 0], un[i, 1], un[i, 2], soa[0, j],
-                                                            soa[1, j], soa[2, j])
-                            if not hardware_point_gate(d, soa[4, j], not zero[i]):
-                                screened += 1
-                                continue
-                            pairs += 1
-                            sc = hardware_point_falloff(n_dot_d, d, soa[5, j], soa[9, j])
-                            o0 += soa[10, j] * (sc * soa[6, j])
-                            o1 += soa[10, j] * (sc * soa[7, j])
-                            o2 += soa[10, j] * (sc * soa[8, j])
                     for k in range(3):
-                        ak = a0 if k == 0 else (a1 if k == 1 else a2)
-                        ok_ = o0 if k == 0 else (o1 if k == 1 else o2)
                         sk = 0.0
                         if has_sun:
-                            sk = sun_scale(un[i, 0], un[i, 1], un[i, 2], sun[0], sun[1], sun[2]) * sun[3 + k]
-                        _, tk, ck = compose(ak, ok_, sk, ambient[k], cap, quantize, ambient_first, has_outside,
-                                            final)
+                            sk = sun_scale(un[r, 0], un[r, 1], un[r, 2], sun[0], sun[1], sun[2]) * sun[3 + k]
+                        _, tk, ck = compose(bs[k, i], bs[3 + k, i], sk, ambient[k], cap, quantize, ambient_first,
+                                            has_outside, final)
                         total[0, v, k] = tk
                         color[0, v, k] = ck
                 continue
