@@ -169,25 +169,32 @@ def _reach(lights: LightArrays) -> tuple[np.ndarray, np.ndarray]:
     return rows, factor * lights.falloff[rows]
 
 
-def _cell_boxes(scene: SceneArrays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each cell's landblock-space box of finite vertices (3, C) lo and hi, and its vertex
-    count. Axis by axis on contiguous rows: this is the one pass over every vertex."""
+def _cell_boxes(scene: SceneArrays, cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The landblock-space box of the finite vertices (3, n) lo and hi of each of ``cells``
+    (None: every cell). Axis by axis on contiguous rows: one pass over their vertices."""
     counts = np.diff(scene.vertex_start)
+    positions = scene.positions
+    if cells is None:
+        cells = np.arange(scene.n_cells)
+    else:  # the rows of those cells alone, cell after cell
+        counts = counts[cells]
+        start = scene.vertex_start
+        positions = np.concatenate([positions[start[c] : start[c + 1]] for c in cells.tolist()])
     nonempty = counts > 0
-    starts = scene.vertex_start[:-1][nonempty]
-    lo = np.full((3, scene.n_cells), np.inf)
-    hi = np.full((3, scene.n_cells), -np.inf)
+    starts = (np.cumsum(counts) - counts)[nonempty]
+    lo = np.full((3, cells.size), np.inf)
+    hi = np.full((3, cells.size), -np.inf)
     for k in range(3):
-        axis = np.ascontiguousarray(scene.positions[:, k])
+        axis = np.ascontiguousarray(positions[:, k])
         if not np.isfinite(axis).all():
-            finite = np.isfinite(scene.positions).all(axis=1)
+            finite = np.isfinite(positions).all(axis=1)
             low, high = np.where(finite, axis, np.inf), np.where(finite, axis, -np.inf)
         else:
             low = high = axis
         if starts.size:
             lo[k, nonempty] = np.minimum.reduceat(low, starts)
             hi[k, nonempty] = np.maximum.reduceat(high, starts)
-    return lo, hi, counts
+    return lo, hi
 
 
 FACT_SAMPLE_CELLS = 64
@@ -196,13 +203,31 @@ over it: when they already show a cell that rules ``select8`` out (the one fact 
 hold for every cell), the reachable pairs are scaled up from the sample (an estimate for
 the cost model only) instead of computed for every cell."""
 
+FIRST_SAMPLE_CELLS = 8
+"""A first, smaller sample, taken when the reachable pairs cannot change the choice: when
+``culled`` costs no more than any dense method whatever the count (its compiled kernel:
+less overhead and less a pair, over no more pairs), only ``select8`` can beat it, and one
+cell that rules ``select8`` out decides. On the town this is most of what ``choose`` costs
+against an 8 ms evaluation."""
+
+
+def _pairs_decide_nothing() -> bool:
+    """Whether ``culled``'s estimate is at most every dense method's for any scene."""
+    overhead, per_unit = cost_of("culled")
+    return all(overhead <= COSTS[m][0] and per_unit <= COSTS[m][1]
+               for m in ("exact", "float32", "float32-checked"))
+
+
+def _spread(n_cells: int, size: int) -> np.ndarray:
+    return np.unique(np.linspace(0, n_cells - 1, size).round().astype(np.int64))
+
 
 def _light_facts(scene: SceneArrays, rows: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each cell of ``cells``: how many lights of ``rows`` reach its box, how many lights
-    of the pool its selection sphere holds (§5), and whether that selection differs from
-    retail's lights whatever the count. Cells × lights tests, axis by axis on (cells,
-    lights) arrays, in chunks of cells."""
+    """For each cell of ``cells`` (boxes ``lo``, ``hi``, ``_cell_boxes``): how many lights of
+    ``rows`` reach its box, how many lights of the pool its selection sphere holds (§5), and
+    whether that selection differs from retail's lights whatever the count. Cells × lights
+    tests, axis by axis on (cells, lights) arrays, in chunks of cells."""
     lights = scene.lights
     lp = lights.position[rows].T  # (3, L) the lights retail evaluates
     reach2 = reach * reach
@@ -213,7 +238,6 @@ def _light_facts(scene: SceneArrays, rows: np.ndarray, reach: np.ndarray, lo: np
     past_slots = lights.is_dynamic & (slot_rank >= MAX_LIGHTS)  # in no retail slot
     # a directional light (static, or in one of the 8 slots) lights every vertex in retail
     directional = (lights.type == LIGHT_DIRECTIONAL) & ~past_slots
-    lo, hi = lo[:, cells], hi[:, cells]
     centre = (lo + hi) / 2.0
     radius = np.sqrt(((hi - lo) ** 2).sum(axis=0)) / 2.0
     n = cells.size
@@ -250,15 +274,20 @@ def scene_facts(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, full: bo
     )
     if not full or rows.size == 0 or scene.n_cells == 0:
         return base
-    lo, hi, counts = _cell_boxes(scene)
-    everything = np.arange(scene.n_cells)
-    cells = everything
-    if scene.n_cells > FACT_SAMPLE_CELLS:
-        cells = np.unique(np.linspace(0, scene.n_cells - 1, FACT_SAMPLE_CELLS).round().astype(np.int64))
-    reaching, selected, misses = _light_facts(scene, rows, reach, lo, hi, cells)
-    sampled = cells.size < scene.n_cells and (selected.max() > MAX_LIGHTS or misses.any())
-    if cells.size < scene.n_cells and not sampled:
-        cells = everything  # the sample cannot rule select8 out: every cell must be checked
+    counts = np.diff(scene.vertex_start)
+    sizes = [n for n, wanted in ((FIRST_SAMPLE_CELLS, _pairs_decide_nothing()), (FACT_SAMPLE_CELLS, True))
+             if wanted and n < scene.n_cells]
+    sampled = False
+    for size in sizes:
+        cells = _spread(scene.n_cells, size)
+        lo, hi = _cell_boxes(scene, cells)
+        reaching, selected, misses = _light_facts(scene, rows, reach, lo, hi, cells)
+        if selected.max() > MAX_LIGHTS or misses.any():
+            sampled = True  # the sample rules select8 out: the pairs are scaled up from it
+            break
+    if not sampled:  # no sample could rule select8 out: every cell must be checked
+        cells = np.arange(scene.n_cells)
+        lo, hi = _cell_boxes(scene)
         reaching, selected, misses = _light_facts(scene, rows, reach, lo, hi, cells)
     pairs = float((counts[cells] * reaching).sum())
     if sampled:

@@ -293,7 +293,8 @@ def test_select8_is_not_eligible_when_a_directional_light_is_outside_the_spheres
                          is_dynamic=dynamic)
     s = dataclasses.replace(s, lights=s.lights.concat(sun))
     facts = scene_facts(s)
-    assert facts.max_selected == 3 and facts.select_misses == 20
+    # every cell checked misses it (a sample of them, when that already decides)
+    assert facts.max_selected == 3 and facts.select_misses == facts.cells_checked > 0
     assert bounds(facts)["select8"] == INF
     want = METHODS["exact"](s)
     assert steps(METHODS["select8"](s), want) > 1  # what the bound guards against
@@ -519,6 +520,7 @@ def test_apply_method_refuses_an_unknown_method(hall_evaluation):
 
 def test_facts_from_a_sample_only_when_it_already_rules_select8_out(monkeypatch):
     monkeypatch.setattr(auto, "FACT_SAMPLE_CELLS", 5)
+    monkeypatch.setattr(auto, "FIRST_SAMPLE_CELLS", 1000)  # (the next test's)
     # every room holds 3 torches: no sample can rule select8 out, so every cell is checked
     few = scene_facts(separated(torches=3))
     assert few.cells_checked == 20 and few.max_selected == 3 and bounds(few)["select8"] == 0.0
@@ -532,3 +534,21 @@ def test_facts_from_a_sample_only_when_it_already_rules_select8_out(monkeypatch)
     assert whole.cells_checked == 20
     # the rooms are alike, so the scaled-up estimate is near the count over every cell
     assert abs(sampled.reachable_pairs - whole.reachable_pairs) <= 0.25 * whole.reachable_pairs
+
+
+def test_a_first_small_sample_when_the_pairs_cannot_change_the_choice(monkeypatch):
+    crowded = separated(torches=12)
+    monkeypatch.setattr(auto, "FIRST_SAMPLE_CELLS", 2)
+    monkeypatch.setattr(auto, "FACT_SAMPLE_CELLS", 5)
+    # culled's compiled cost is below every dense method's: one cell ruling select8 out decides
+    monkeypatch.setattr(auto, "cost_of", lambda m: auto.COMPILED_CULLED_COST if m == "culled" else auto.COSTS[m])
+    assert auto._pairs_decide_nothing()
+    assert scene_facts(crowded).cells_checked == 2
+    assert choose(crowded).method == "culled"
+    # numpy's culled costs more a pair than exact: the count matters, the larger sample is taken
+    monkeypatch.setattr(auto, "cost_of", lambda m: auto.COSTS[m])
+    assert not auto._pairs_decide_nothing()
+    assert scene_facts(crowded).cells_checked == 5
+    # and a scene the first sample cannot rule select8 out of is checked cell by cell
+    monkeypatch.setattr(auto, "cost_of", lambda m: auto.COMPILED_CULLED_COST if m == "culled" else auto.COSTS[m])
+    assert scene_facts(separated(torches=3)).cells_checked == 20
