@@ -27,9 +27,10 @@ _DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=F
 _LIST_ORDER = {"static": 0, "dynamic": 1}
 _PACK9 = struct.Struct("<9d").pack
 _FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
-_WRITE_BATCH = 32
+_WRITE_BATCH = 128
 """Hits whose text is made in one pass before it is written: enough to spread numpy's
-per-call cost, few enough that the text held at once stays a few MB."""
+per-call cost (the parser's batch, ``image.MAX_BATCH``), few enough that the text held at
+once stays a few MB (about 3.5 MB for 128 hits of the hall's 40 lights)."""
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
 
