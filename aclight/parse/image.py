@@ -609,6 +609,8 @@ def _scatter(rec: _Records, state, bits, line) -> list[tuple[int, int, int, str]
 _SLOTS = layouts.STATIC_CAPACITY + layouts.DYNAMIC_CAPACITY
 _STATIC_END = _STATIC0 + layouts.STATIC_CAPACITY * _LIGHT_WORDS
 _DYNAMIC_END = _DYNAMIC0 + layouts.DYNAMIC_CAPACITY * _LIGHT_WORDS
+_OUTSIDE_SLOTS = ((0, _STATIC0), (_STATIC_END, _DYNAMIC0), (_DYNAMIC_END, WORDS))
+"""The words of world_lights in no light slot: the header, the dynamic count, the tail."""
 
 
 @dataclass
@@ -717,10 +719,19 @@ def _decode(
     from its record: None then, having said nothing, when anything of the batch is not
     plain (the stacked images name it)."""
     n = len(images)
-    state = np.zeros((n, WORDS), np.uint8)
-    bits = np.zeros((n, WORDS), np.uint32)
-    printed = np.zeros((n, WORDS), np.float64)
-    line = np.zeros((n, WORDS), np.int32)
+    # Given `direct`, only the words outside the slots are written (the header records)
+    # and read (the header): the rest of the stacked arrays is never touched, so only
+    # those words are cleared.
+    make = np.zeros if direct is None else np.empty
+    state = make((n, WORDS), np.uint8)
+    bits = make((n, WORDS), np.uint32)
+    printed = make((n, WORDS), np.float64)  # (read only where a word was printed: none here)
+    line = make((n, WORDS), np.int32)
+    if direct is not None:
+        for a, z in _OUTSIDE_SLOTS:
+            state[:, a:z] = NONE
+            bits[:, a:z] = 0
+            line[:, a:z] = 0
     if direct is None:
         for b, img in enumerate(images):
             if img._blocks:
@@ -803,7 +814,8 @@ def _decode(
             for (name, *_), (sizes, dumped) in zip(_LISTS, decoded_slots)
         }
     if direct is not None and not all(
-        0 <= h[4 + k] <= capacity for h in headers for k, (*_, capacity) in enumerate(_LISTS)
+        ((head_ints[:, 1 + k] >= 0) & (head_ints[:, 1 + k] <= capacity)).all()
+        for k, (*_, capacity) in enumerate(_LISTS)
     ):
         return None
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
