@@ -430,8 +430,11 @@ class LightColumns:
         return np.where(self.S[:, j] != NONE, column, np.nan)
 
     def lines(self) -> np.ndarray:
-        """The first line of each row's dump."""
-        return np.where(self.L > 0, self.L, np.iinfo(self.L.dtype).max).min(axis=1)
+        """The first line of each row's dump (worked out once: the columns do not change)."""
+        got = self.__dict__.get("_lines")
+        if got is None:
+            got = self._lines = np.where(self.L > 0, self.L, np.iinfo(self.L.dtype).max).min(axis=1)
+        return got
 
     def models(self) -> list[Light]:
         """One model per light, with the path its list gives it (§1)."""
@@ -452,6 +455,10 @@ class _LightRows(LightColumns):
     def _part(self, name: str) -> np.ndarray:
         whole, lo, hi = self.within
         return getattr(whole, name)[lo:hi]
+
+    def lines(self) -> np.ndarray:
+        whole, lo, hi = self.within
+        return whole.lines()[lo:hi]
 
     slots = property(lambda self: self._part("slots"))
     F = property(lambda self: self._part("F"))
@@ -886,6 +893,8 @@ def _decode(
             return None
         if plain.all():  # the usual case: no light with a problem, nothing to copy
             cols = LightColumns(list_name, slot_of, F, I, S, L)
+            if direct is not None:  # every field of a light is on its record's line
+                cols._lines = L[:, 0]
             bounds = np.searchsorted(frame_of, np.arange(n + 1))
         else:
             cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
