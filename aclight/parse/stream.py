@@ -817,10 +817,13 @@ def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, en
     tokens = counts + 1  # the address, then the dwords
     first = np.cumsum(tokens) - tokens
     n_tokens = int(tokens.sum())
-    space = np.repeat(s + 8 - 9 * first, tokens)  # where the blank before each token is
-    space += np.arange(0, 9 * n_tokens, 9)
-    if not (text[space] == 32).all():
-        return None
+    # the blank before each token: the records of one length (a script prints a few) as
+    # rows of bytes 9 apart, from the blank before the address
+    for c in set(counts.tolist()):
+        at = s[counts == c] + 8
+        row = as_strided(text, (len(text) - 9 * c, c + 1), (1, 9))
+        if not (row[at] == 32).all():
+            return None
     # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
     # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
     # other byte, shows in the length or raises).
