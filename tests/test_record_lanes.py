@@ -124,3 +124,12 @@ def test_a_problem_sends_the_batch_to_the_image(monkeypatch):
     doc = _document(_hit(0, 3, 0, "none", 0) + _hit(1, 3, 0, "bad-type", 1))
     assert taken == [(True, False), (False, True)]
     assert "LIGHTINFO.type 7" in doc
+
+
+def test_the_finite_check_covers_every_float_column():
+    """The direct lane checks the layout's float words for NaN and infinity and then skips
+    the columns' own check: the two must name the same fields, in both lists."""
+    import numpy as np
+
+    for first in (image._STATIC0, image._DYNAMIC0):
+        assert np.array_equal(image._FLOAT_WORD[first + image._ALL_WORDS], image._FLOAT_COLS)

@@ -876,21 +876,26 @@ def _decode(
             I[:, _INT_COLS] = raw[:, _INT_COLS].view(np.int32)
             L = np.repeat(direct.line[frame_of, where][:, None], raw.shape[1], axis=1)
         kind = I[:, _COL["info.type"]]
-        none = S == NONE
-        present = ~none.all(axis=1)  # the slot holds some word of the light
-        plain = (
-            _PLAIN_STATE[S].all(axis=1)
-            & ~(none & _REQUIRED_COLS).any(axis=1)
-            & (kind >= 0)
-            & (kind <= 2)
-            & present
-        )
-        odd = ~np.isfinite(F)
-        odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
-        if odd.any():  # NaN or infinity in a captured float field
-            plain &= ~(odd & ~none).any(axis=1)
-        if direct is not None and not plain.all():
-            return None
+        if direct is not None:
+            # every word captured exactly, every float finite (checked): only the type can
+            # make a light one with a problem
+            if not ((kind >= 0) & (kind <= 2)).all():
+                return None
+            plain = np.ones(len(kind), bool)
+        else:
+            none = S == NONE
+            present = ~none.all(axis=1)  # the slot holds some word of the light
+            plain = (
+                _PLAIN_STATE[S].all(axis=1)
+                & ~(none & _REQUIRED_COLS).any(axis=1)
+                & (kind >= 0)
+                & (kind <= 2)
+                & present
+            )
+            odd = ~np.isfinite(F)
+            odd &= _FLOAT_COLS  # an int field's bits may read as NaN: they are not a float
+            if odd.any():  # NaN or infinity in a captured float field
+                plain &= ~(odd & ~none).any(axis=1)
         if plain.all():  # the usual case: no light with a problem, nothing to copy
             cols = LightColumns(list_name, slot_of, F, I, S, L)
             if direct is not None:  # every field of a light is on its record's line
@@ -900,8 +905,9 @@ def _decode(
             cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
             bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         batch_columns[list_name] = cols
+        bounds = bounds.tolist()
         for b in range(n):
-            lo, hi = int(bounds[b]), int(bounds[b + 1])
+            lo, hi = bounds[b], bounds[b + 1]
             if hi > lo:
                 per_frame[b][list_name] = cols.rows(lo, hi)
         for row in np.flatnonzero(~plain).tolist():
