@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import io
 
+import numpy as np
+import pytest
 from conftest import DYNAMIC0, SLOT, STATIC0, WORLD, f, light_words, mem_records
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -95,32 +97,29 @@ def test_the_lanes_agree(batch):
     assert fast == careful
 
 
-def test_whole_slot_records_take_the_direct_lane(monkeypatch):
-    """Without this the test above could pass with a lane that never runs."""
-    taken = []
+@pytest.fixture
+def taken(monkeypatch):
+    """Each batch's decode, as (offered the direct lane, decoded by it)."""
+    seen = []
     original = image._decode
 
     def spy(images, report, direct):
         out = original(images, report, direct)
-        taken.append((direct is not None, out is not None))
+        seen.append((direct is not None, out is not None))
         return out
 
     monkeypatch.setattr(image, "_decode", spy)
+    return seen
+
+
+def test_whole_slot_records_take_the_direct_lane(taken):
+    """Without this the test above could pass with a lane that never runs."""
     doc = _document("".join(_hit(k, 3, 2, "none", 0) for k in range(4)))
     assert taken[0] == (True, True)
     assert '"lights":[' in doc and doc.count('"list":"dynamic"') == 8
 
 
-def test_a_problem_sends_the_batch_to_the_image(monkeypatch):
-    taken = []
-    original = image._decode
-
-    def spy(images, report, direct):
-        out = original(images, report, direct)
-        taken.append((direct is not None, out is not None))
-        return out
-
-    monkeypatch.setattr(image, "_decode", spy)
+def test_a_problem_sends_the_batch_to_the_image(taken):
     doc = _document(_hit(0, 3, 0, "none", 0) + _hit(1, 3, 0, "bad-type", 1))
     assert taken == [(True, False), (False, True)]
     assert "LIGHTINFO.type 7" in doc
@@ -129,7 +128,5 @@ def test_a_problem_sends_the_batch_to_the_image(monkeypatch):
 def test_the_finite_check_covers_every_float_column():
     """The direct lane checks the layout's float words for NaN and infinity and then skips
     the columns' own check: the two must name the same fields, in both lists."""
-    import numpy as np
-
     for first in (image._STATIC0, image._DYNAMIC0):
         assert np.array_equal(image._FLOAT_WORD[first + image._ALL_WORDS], image._FLOAT_COLS)
