@@ -28,6 +28,11 @@ from . import layouts
 PARSE_TARGETS_MB_S = {"dt": 100.0, "printf": 200.0}
 """The speed `parse --json` must reach on each text form, on one core."""
 
+PARSE_TARGET_FLOORS_MB_S = {"dt": 359.0, "printf": 543.0}
+"""The floor (reading, decoding and splitting the file in Python alone) on the machine and
+day each target was set: the target asked for that share of it (dt 28%, records 37%). The
+machine's pace drifts from day to day; a share of the floor carries over, MB/s do not."""
+
 PARSE_SMALL_MB = 10.0
 """The small capture of the memory comparison: peak memory on the large one may be at most
 PARSE_MEMORY_GROWTH times this one's."""
@@ -235,8 +240,22 @@ class ParseRow:
         """aclight's speed as a share of reading and splitting the same file, same run."""
         return self.mb_per_s / self.floor_mb_per_s
 
+    @property
+    def target_floor_share(self) -> float:
+        """The share of the floor the target asked for when it was set."""
+        return self.target_mb_per_s / PARSE_TARGET_FLOORS_MB_S[self.form]
+
+    @property
+    def paced_ratio(self) -> float:
+        """``ratio`` at the machine's pace: the share of the floor reached over the share the
+        target asked for. Beside the target, not instead of it."""
+        return self.floor_share / self.target_floor_share
+
     def as_dict(self) -> dict:
-        return asdict(self) | {"ratio_to_target": self.ratio, "share_of_floor": self.floor_share}
+        return asdict(self) | {
+            "ratio_to_target": self.ratio, "share_of_floor": self.floor_share,
+            "target_share_of_floor": self.target_floor_share, "ratio_at_the_floors_pace": self.paced_ratio,
+        }
 
 
 @dataclass(frozen=True)

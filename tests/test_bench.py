@@ -34,6 +34,10 @@ def test_parse_benchmark_rows_are_consistent():
         assert r.ratio == pytest.approx(r.mb_per_s / bench.PARSE_TARGETS_MB_S["printf"])
         assert r.lights == 40 * r.frames and r.diagnostics == 0
         assert r.floor_mb_per_s > 0
+        # the paced ratio: the share of the floor reached over the share the target asked
+        assert r.paced_ratio == pytest.approx(
+            (r.mb_per_s / r.floor_mb_per_s) / (200.0 / bench.PARSE_TARGET_FLOORS_MB_S["printf"]))
+        assert r.as_dict()["ratio_at_the_floors_pace"] == r.paced_ratio
     # both modes read the same hits of each file
     for size in {r.size_mb for r in rows}:
         assert len({(r.frames, r.lights) for r in rows if r.size_mb == size}) == 1

@@ -102,8 +102,8 @@ def parse_table(rows, memory=()) -> Table:
     )
     for name, justify in (
         ("form", "left"), ("output", "left"), ("MB", "right"), ("s", "right"),
-        ("MB/s", "right"), ("target", "right"), ("ratio", "right"), ("floor MB/s", "right"),
-        ("lights", "right"), ("peak MB", "right"),
+        ("MB/s", "right"), ("vs target", "right"), ("floor MB/s", "right"),
+        ("paced", "right"), ("lights", "right"), ("peak MB", "right"),
     ):
         table.add_column(name, justify=justify)
     for r in rows:
@@ -114,9 +114,9 @@ def parse_table(rows, memory=()) -> Table:
             f"{r.size_mb:.0f}",
             f"{r.seconds:.2f}",
             Text(f"{r.mb_per_s:.1f}", style=style),
-            f"{r.target_mb_per_s:.0f}" if r.mode == "json" else "",
-            Text(f"{r.ratio:.2f}×", style=style) if r.mode == "json" else "",
+            Text(f"{r.ratio:.2f}× of {r.target_mb_per_s:.0f}", style=style) if r.mode == "json" else "",
             f"{r.floor_mb_per_s:.0f} ({r.floor_share:.0%})",
+            f"{r.paced_ratio:.2f}×" if r.mode == "json" else "",
             f"{r.lights:,}",
             f"{r.peak_rss_mb:.0f}",
         )
@@ -130,6 +130,9 @@ def parse_table(rows, memory=()) -> Table:
         "--json: parse --json to a null device; arrays: the decoded, checked lights engines read.",
         "floor: reading, decoding and splitting the same file into lines in Python alone, same"
         " process (and aclight's share of it): it tells a slow machine from a slow parser.",
+        "vs target: MB/s over the target's. paced: the share of the floor over the share the"
+        " target asked for when it was set (dt 100 of a 359 MB/s floor, records 200 of 543):"
+        " the ratio at this machine's pace today, beside the target's own.",
         *notes,
     ])
     table.caption_justify = "left"
