@@ -101,7 +101,7 @@ def parse_table(rows, memory=()) -> Table:
         title_justify="left",
     )
     for name, justify in (
-        ("form", "left"), ("output", "left"), ("MB", "right"), ("s", "right"),
+        ("form, output", "left"), ("MB", "right"), ("s", "right"),
         ("MB/s", "right"), ("vs target", "right"), ("floor MB/s", "right"),
         ("paced", "right"), ("lights", "right"), ("peak MB", "right"),
     ):
@@ -109,8 +109,7 @@ def parse_table(rows, memory=()) -> Table:
     for r in rows:
         style = ("green" if r.ratio >= 1 else "red") if r.mode == "json" else ""
         table.add_row(
-            "records" if r.form == "printf" else r.form,
-            "--json" if r.mode == "json" else "arrays",
+            f"{'records' if r.form == 'printf' else r.form}\n{'--json' if r.mode == 'json' else 'arrays'}",
             f"{r.size_mb:.0f}",
             f"{r.seconds:.2f}",
             Text(f"{r.mb_per_s:.1f}", style=style),
