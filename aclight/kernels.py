@@ -96,11 +96,14 @@ def scene_results(model: mo.Model, p: mo.Params, positions: np.ndarray, normals:
     (``p`` in landblock space: ``engines.model.params(model, lights, None, None)``). Every
     vertex's frames are computed here (``physics.to_local``, ``physics.unit_vectors``); each
     cell's entries are culled to the cell's box, then per block of ``block`` consecutive
-    vertices, then per pair by its squared distance; each vertex is finished by
-    ``engines.model.compose``. ``saturating``: the caller checked ``Model.saturating`` and
-    that no light-sum term is negative, so a vertex's light sum stops once every channel
-    reached 1 (every model orders its light-sum entries before the others). ``stats`` (2,)
-    int64 gets the pairs evaluated and the pairs screened out added to it.
+    vertices. A block of retail's kind (one member, cell-frame bake points with the wrap,
+    hardware points outside the sum) takes each entry over all of its vertices with no
+    branch, a pair whose gate fails adding +0.0; any other block screens each pair by its
+    squared distance and, with ``saturating`` (the caller checked ``Model.saturating`` and
+    that no light-sum term is negative), stops a vertex's light sum once every channel
+    reached 1 (every model orders its light-sum entries before the others). Each vertex is
+    finished by ``engines.model.compose``. ``stats`` (2,) int64 gets the pairs evaluated
+    (whose gate passed) and the others visited added to it.
 
     Returns (total, color), each (M, V, 3)."""
     kernel = _compile()

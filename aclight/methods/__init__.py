@@ -237,8 +237,10 @@ def culled(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, engine: str =
            ) -> SceneResult:
     """``exact``'s bits, with only the pairs that can reach: per cell, the entries whose
     range meets the cell's box; compiled (``aclight.kernels``), then per block of ``block``
-    consecutive vertices, and a vertex's light sum stops once every channel reached 1 where
-    a clamp at 1 follows and no term is negative. ``compiled`` None: the compiled kernel
+    consecutive vertices: retail's blocks take each light over the whole block with no
+    branch (vector instructions), the others screen each pair by distance and stop a
+    vertex's light sum once every channel reached 1 where a clamp at 1 follows and no term
+    is negative. ``compiled`` None: the compiled kernel
     when numba is there, else numpy (the same bits). ``stats`` (2,) int64: the compiled
     kernel adds the pairs it evaluated and those it screened out by distance."""
     if compiled is None:
