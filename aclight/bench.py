@@ -463,7 +463,10 @@ class MethodRow:
     """The engine the method evaluated (its errors are against that engine's exact)."""
     head_to_head: tuple[float, float] | None = None
     """The compiled reference's row: (culled's median, the reference's median), seconds, from
-    runs that alternate the two (so that a change of load on the machine hits both alike)."""
+    runs that alternate the two (so that a change of load on the machine hits both alike);
+    auto's row: (auto's, the method it should match's)."""
+    head_to_head_runs: int | None = None
+    """How many alternating runs `head_to_head` is the median of."""
 
     @property
     def pairs(self) -> int:
@@ -568,6 +571,8 @@ def _sample_cells(scene, pairs: float) -> list[int]:
     return sorted({int(c) for c in np.linspace(0, scene.n_cells - 1, min(want, scene.n_cells)).round()})
 
 
+MIN_HEAD_TO_HEAD_RUNS = 3
+"""Fewer alternating runs than this say too little: the two medians are compared instead."""
 HEAD_TO_HEAD_RUNS = 15
 """Alternating runs of culled and the compiled reference behind the target's ratio."""
 
@@ -680,11 +685,16 @@ def method_benchmark(
             mine = [r for r in rows if r.scene == scene_name and r.engine == engine]
             auto_row = next((r for r in mine if r.method == "auto"), None)
             best = fastest_within(mine, tolerance, bounded=True)
-            if auto_row is not None and best is not None and best.median_s * 2 * HEAD_TO_HEAD_RUNS <= budget_s:
+            # (fewer alternating runs for a slow method, as many as the budget holds, at least 3)
+            n_head = 0
+            if auto_row is not None and best is not None:
+                n_head = max(HEAD_TO_HEAD_RUNS, runs) if best.median_s * 2 * HEAD_TO_HEAD_RUNS <= budget_s \
+                    else int(budget_s // (2 * best.median_s))
+            if n_head >= MIN_HEAD_TO_HEAD_RUNS:
                 best_fn = lambda name=best.method, engine=engine: METHODS[name](scene, options, engine)  # noqa: E731
                 auto_fn = lambda engine=engine: choose(scene, options, tolerance, engine).run(scene, options)  # noqa: E731
-                head = _alternating(auto_fn, best_fn, max(HEAD_TO_HEAD_RUNS, runs))
-                rows[rows.index(auto_row)] = dataclasses.replace(auto_row, head_to_head=head)
+                head = _alternating(auto_fn, best_fn, n_head)
+                rows[rows.index(auto_row)] = dataclasses.replace(auto_row, head_to_head=head, head_to_head_runs=n_head)
             if engine == "retail" and build is not None and build.library is not None:
                 from . import refbake
 
@@ -700,7 +710,8 @@ def method_benchmark(
                 assert exact_median is not None
                 culled_fn = lambda: METHODS["culled"](scene, options, "retail")  # noqa: E731
                 native_fn = lambda: refbake.run(build.library, refbake.prepare(scene, options))  # noqa: E731
-                head = _alternating(culled_fn, native_fn, max(HEAD_TO_HEAD_RUNS, runs))
+                n_head = max(HEAD_TO_HEAD_RUNS, runs)
+                head = _alternating(culled_fn, native_fn, n_head)
                 rows.append(MethodRow(
                     scene=scene_name, method=REFERENCE, vertices=scene.n_vertices, lights=n_lights,
                     runs=len(times), median_s=median, min_s=min(times), max_s=max(times),
@@ -708,7 +719,7 @@ def method_benchmark(
                     vertex_error=ErrorStats.of(result, full_ref),
                     wall_error=ErrorStats.of(wall_means(scene, result, walls), ref_walls),
                     note=f"{build.compiler} {' '.join(refbake.CFLAGS[:2])}; {pairs / max(1, scene.n_vertices):.1f}"
-                         " pairs a vertex", engine="retail", head_to_head=head,
+                         " pairs a vertex", engine="retail", head_to_head=head, head_to_head_runs=n_head,
                 ))
     return rows
 
@@ -787,7 +798,7 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
                 mine, theirs = native.head_to_head or (r.median_s, native.median_s)
                 ratio = mine / theirs
                 exact_bits = r.vertex_error.max == 0 and not r.vertex_error.nonfinite
-                how = f"medians of {max(HEAD_TO_HEAD_RUNS, native.runs)} alternating runs" if native.head_to_head \
+                how = f"medians of {native.head_to_head_runs} alternating runs" if native.head_to_head \
                     else "medians"
                 checks.append((f"culled on {r.scene} ÷ the compiled C reference ({how}), bytes equal to exact",
                                f"{ratio:.2f}× ({mine * 1e3:.1f} ms against {theirs * 1e3:.1f} ms);"
@@ -806,7 +817,7 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
             continue
         mine_s, best_s = auto.head_to_head or (auto.median_s, best.median_s)
         ratio = mine_s / best_s
-        how = f", medians of {HEAD_TO_HEAD_RUNS} alternating runs" if auto.head_to_head else ""
+        how = f", medians of {auto.head_to_head_runs} alternating runs" if auto.head_to_head else ""
         within = auto.vertex_error.max <= tolerance_steps and not auto.vertex_error.nonfinite
         measured = fastest_within(mine, tolerance_steps)
         aside = ""

@@ -214,10 +214,10 @@ def test_auto_target_takes_the_alternating_runs_when_there_are_some():
     import dataclasses
 
     auto = dataclasses.replace(row("auto", 0.28, scene="hall", bound=None, note="chose culled"),
-                               head_to_head=(0.204, 0.2))
+                               head_to_head=(0.204, 0.2), head_to_head_runs=7)
     rows = [row("exact", 1.0, scene="hall"), row("culled", 0.2, scene="hall"), auto]
     (c,) = checks_named(target_checks(rows, 2e8, 0.5), "auto on hall")
-    assert c[1].startswith("1.02×") and "alternating" in c[0] and c[3] is True
+    assert c[1].startswith("1.02×") and "medians of 7 alternating runs" in c[0] and c[3] is True
     slow = dataclasses.replace(auto, head_to_head=(0.3, 0.2))
     (c,) = checks_named(target_checks([*rows[:2], slow], 2e8, 0.5), "auto on hall")
     assert c[1].startswith("1.50×") and c[3] is False
@@ -256,6 +256,29 @@ def test_method_benchmark_times_auto_against_its_match_in_alternating_runs(small
     _, rows = small_rows
     autos = [r for r in rows if r.method == "auto"]
     assert autos and all(r.head_to_head is not None and min(r.head_to_head) > 0 for r in autos)
+    assert all(r.head_to_head_runs >= bench.HEAD_TO_HEAD_RUNS for r in autos)
+
+
+def test_a_slow_method_gets_as_many_alternating_runs_as_the_budget_holds(monkeypatch):
+    needs_hall()
+    calls = []
+    monkeypatch.setattr(bench, "_alternating", lambda a, b, runs: calls.append(runs) or (1.0, 1.0))
+
+    def every_run_takes_a_tenth(fn, runs, budget_s):  # one call for its result, a fixed time
+        return [0.1], fn()
+
+    monkeypatch.setattr(bench, "_repeat", every_run_takes_a_tenth)
+    scenes = {"hall": sg.hall()}
+
+    def alternations(budget_s):
+        calls.clear()
+        rows = bench.method_benchmark(scenes, ["exact", "auto"], runs=1, engines=["retail"], reference=False,
+                                      budget_s=budget_s)
+        return calls[:], next(r for r in rows if r.method == "auto").head_to_head_runs
+
+    assert alternations(100.0) == ([bench.HEAD_TO_HEAD_RUNS], bench.HEAD_TO_HEAD_RUNS)
+    assert alternations(0.9) == ([4], 4)  # 4 pairs of 0.1 s runs fit in 0.9 s
+    assert alternations(0.5) == ([], None)  # 2 would: too few, the medians are compared
 
 
 def test_method_benchmark_rows_are_consistent(small_rows):
