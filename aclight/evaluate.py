@@ -132,7 +132,7 @@ def light_arrays(lights: Iterable[Light]) -> LightConversion:
     refs: list[LightRef] = []
     skipped: list[Diagnostic] = []
     for light in lights:
-        ref = LightRef(list=light.list, index=light.index)
+        ref = LightRef.model_construct(list=light.list, index=light.index)
         label = f"{light.list} light #{light.index}"
         needed = {
             "type": light.type,
@@ -145,7 +145,7 @@ def light_arrays(lights: Iterable[Light]) -> LightConversion:
             needed["orientation"] = light.orientation
         missing = [name for name, value in needed.items() if value is None]
         if missing:
-            skipped.append(Diagnostic(
+            skipped.append(Diagnostic.model_construct(
                 line=light.line, severity="warning", code="light-missing-field", light=ref,
                 message=f"{label} skipped: {', '.join(missing)} not captured",
             ))
@@ -154,7 +154,7 @@ def light_arrays(lights: Iterable[Light]) -> LightConversion:
         bad = [name for name, value in numbers.items() if not np.isfinite(value).all()]
         if bad:
             shown = ", ".join(f"{name} = {needed[name]!r}" for name in bad)
-            skipped.append(Diagnostic(
+            skipped.append(Diagnostic.model_construct(
                 line=light.line, severity="warning", code="light-non-finite", light=ref,
                 message=f"{label} skipped: {shown} is not finite",
             ))
@@ -162,7 +162,7 @@ def light_arrays(lights: Iterable[Light]) -> LightConversion:
         usable_frame = (light.orientation is not None and np.isfinite(light.orientation).all()
                         and any(light.orientation))
         if light.type == "directional" and not usable_frame:
-            skipped.append(Diagnostic(
+            skipped.append(Diagnostic.model_construct(
                 line=light.line, severity="warning", code="light-bad-orientation", light=ref,
                 message=f"{label} skipped: a directional light needs a rotation; orientation = "
                         f"{light.orientation!r}",
@@ -198,7 +198,7 @@ def environment(frame: Frame) -> tuple[Environment, tuple[Diagnostic, ...]]:
     notes: list[Diagnostic] = []
     ambient = frame.ambient_color
     if ambient is None or not np.isfinite(ambient).all():
-        notes.append(Diagnostic(
+        notes.append(Diagnostic.model_construct(
             line=frame.line, severity="warning", code="ambient-missing",
             message=f"frame {frame.index}: ambient_color is {ambient!r}: black used",
         ))
@@ -206,7 +206,7 @@ def environment(frame: Frame) -> tuple[Environment, tuple[Diagnostic, ...]]:
     valid = bool(frame.sunlight_valid)
     color, vector = frame.sunlight_color, frame.sunlight
     if valid and (color is None or vector is None or not np.isfinite([*color, *vector]).all()):
-        notes.append(Diagnostic(
+        notes.append(Diagnostic.model_construct(
             line=frame.line, severity="warning", code="sun-missing",
             message=f"frame {frame.index}: the sun is marked valid but sunlight_color = {color!r}, "
                     f"sunlight = {vector!r}: no sun used",
@@ -568,14 +568,14 @@ def _brightness(wall: Wall, result: EngineResult, k: int | None) -> WallBrightne
             lo = hi = 0
         else:
             lo, hi = int(np.nanargmin(ys)), int(np.nanargmax(ys))
-        wall_range = WallRange(
+        wall_range = WallRange.model_construct(
             family=family.bug, members=family.members, member_rgb=rgbs,
             member_luminance=tuple(float(y) for y in ys),
             min=float(ys[lo]), max=float(ys[hi]), min_member=family.members[lo], max_member=family.members[hi],
             min_rgb=rgbs[lo], max_rgb=rgbs[hi],
         )
         mean, share, undefined = mean[lo], share[lo], undefined[lo]
-    return WallBrightness(
+    return WallBrightness.model_construct(
         wall=wall.name, cell_id=wall.cell_id, engine=result.engine,
         method="exact" if k is None else "sampled", samples_per_triangle=k,
         mean_rgb=_rgb(mean),
@@ -767,7 +767,7 @@ def compare(
         shown_b = np.clip(np.asarray(rgb_b, dtype=np.float64), 0.0, 1.0)
         cd = colour_difference(tuple(shown_a), tuple(shown_b))
         hue = cd.hue_shift_deg
-        out.append(WallComparison(
+        out.append(WallComparison.model_construct(
             wall=name, reference=ra.engine, engine=rb.engine,
             reference_luminance=y_a, luminance=y_b, delta_luminance=d_y,
             delta_max_channel=float(np.max(rgb_b) - np.max(rgb_a)),
@@ -1021,7 +1021,7 @@ def wall_place(wall: Wall, local_positions: ArrayLike, transform: RigidTransform
     weights = wall.triangle_areas
     local = (weights[:, None] * centres).sum(axis=0) / weights.sum()
     normal = transform.vectors_to_landblock(wall.normal)
-    return WallPlace(
+    return WallPlace.model_construct(
         wall=wall.name, cell_id=wall.cell_id, label=wall_label(normal),
         centroid=_rgb(transform.points_to_landblock(local)), centroid_local=_rgb(local),
         normal=_rgb(normal), area=wall.area,
@@ -1164,14 +1164,14 @@ def evaluate_frame(
     for cell in frame.cells:
         label = cell_label(cell.cell_id, full)
         if cell.placement is None:
-            diagnostics.append(Diagnostic(
+            diagnostics.append(Diagnostic.model_construct(
                 line=cell.line, severity="error", code="cell-no-placement",
                 message=f"{label} skipped: no placement, so its vertices cannot be put in landblock space",
             ))
             continue
         q = np.asarray(cell.placement.rotation, dtype=np.float64)
         if abs(float(np.linalg.norm(q)) - 1.0) > QUATERNION_NORM_TOLERANCE:
-            diagnostics.append(Diagnostic(
+            diagnostics.append(Diagnostic.model_construct(
                 line=cell.line, severity="warning", code="placement-not-unit",
                 message=f"{label}: placement quaternion {tuple(q.tolist())} has norm "
                         f"{np.linalg.norm(q):.6g}; normalised",
@@ -1180,17 +1180,17 @@ def evaluate_frame(
             geometry = group_walls(cell, label)
             vertices = cell_arrays(cell)
         except AclightError as exc:
-            diagnostics.append(Diagnostic(line=cell.line, severity="error", code="cell-unusable",
+            diagnostics.append(Diagnostic.model_construct(line=cell.line, severity="error", code="cell-unusable",
                                           message=f"{label} skipped: {exc}"))
             continue
         if not geometry.walls:
-            diagnostics.append(Diagnostic(
+            diagnostics.append(Diagnostic.model_construct(
                 line=cell.line, severity="warning", code="cell-no-walls",
                 message=f"{label}: no walls to light ({len(cell.vertices)} vertices, {len(cell.triangles)}"
                         " usable triangles): its brightness cannot be reported",
             ))
         if geometry.degenerate_triangles.size:
-            diagnostics.append(Diagnostic(
+            diagnostics.append(Diagnostic.model_construct(
                 line=cell.line, severity="info", code="degenerate-triangles",
                 message=f"{label}: {geometry.degenerate_triangles.size} degenerate triangle(s) join no wall",
             ))
@@ -1204,10 +1204,10 @@ def evaluate_frame(
                 ("vertices undefined (NaN)", counts["undefined"]),
             ) if n]
             if parts:
-                diagnostics.append(Diagnostic(line=cell.line, severity="warning", code="vertex-diagnostics",
+                diagnostics.append(Diagnostic.model_construct(line=cell.line, severity="warning", code="vertex-diagnostics",
                                               message=f"{label} under {name}: {'; '.join(parts)}"))
             if res.ignored_lights.size:
-                diagnostics.append(Diagnostic(
+                diagnostics.append(Diagnostic.model_construct(
                     line=cell.line, severity="info", code="light-type-not-modelled",
                     message=f"{label} under {name}: {res.ignored_lights.size} spot light(s) add 0 "
                             "(the hardware spot form is not modelled)",
@@ -1218,11 +1218,11 @@ def evaluate_frame(
                     message = (f"{name}: D-2 evaluated over {len(res.family.members)} light sets"
                                f" ({', '.join(family_summary(res.family.members))}); each wall reports its range")
                     for n in res.family.notes:
-                        diagnostics.append(Diagnostic(line=frame.line, severity="info", code="d2-member-left-out",
+                        diagnostics.append(Diagnostic.model_construct(line=frame.line, severity="info", code="d2-member-left-out",
                                                       message=f"{name}: {n}"))
                 else:
                     message = f"{name}: the light set is {res.light_set_name}: {res.leak_source}"
-                diagnostics.append(Diagnostic(line=frame.line, severity="info", code="d2-leaked-set",
+                diagnostics.append(Diagnostic.model_construct(line=frame.line, severity="info", code="d2-leaked-set",
                                               message=message))
         brightness = {name: cell_brightness(geometry, res) for name, res in results.items()}
         cells.append(CellEvaluation(cell, geometry, vertices, results, brightness))
@@ -1304,7 +1304,7 @@ class SceneAssembler:
         notes: list[Diagnostic] = []
         for cell in extra_cells:
             if cell.cell_id in cells:
-                notes.append(Diagnostic(
+                notes.append(Diagnostic.model_construct(
                     line=None, severity="warning", code="scene-cell-captured",
                     message=f"scene cell 0x{cell.cell_id:08x} was also captured; the capture's is used",
                 ))
@@ -1424,7 +1424,7 @@ def difference_causes(
         family = cell.brightness[b if rb.family is not None else a]
         wb = next(x for x in family if x.wall == w.name)
         if wb.range is not None:
-            causes.append(Cause(code="undetermined", text=(
+            causes.append(Cause.model_construct(code="undetermined", text=(
                 f"{wb.range.family} range: {wb.range.min_member} … {wb.range.max_member}"
                 f" ({len(wb.range.members)} light sets)")))
         return tuple(causes)
@@ -1432,34 +1432,34 @@ def difference_causes(
     only_b = _reaching(contrib_b, vertices) - _reaching(contrib_a, vertices)
     set_name = member_b if member_b is not None else rb.light_set_name
     if rb.light_set_name == "unknown":  # acdream's own output without its light set (§10)
-        causes.append(Cause(code="set-not-exported", text="light set not exported (add lightset=FILE)"))
+        causes.append(Cause.model_construct(code="set-not-exported", text="light set not exported (add lightset=FILE)"))
     else:
         if only_a:
             code = ("d2-light-set" if set_name not in (None, "own:pool", "own:sphere8", "imported")
                     else "sphere8-misses" if set_name == "own:sphere8"
                     else "bound-misses" if set_name == "imported" else "pool-misses")
             where = f" (set {set_name})" if code == "d2-light-set" else ""
-            causes.append(Cause(code=code, text=f"misses {names(only_a)}{where}"))
+            causes.append(Cause.model_construct(code=code, text=f"misses {names(only_a)}{where}"))
         if only_b:
-            causes.append(Cause(code="adds-lights", text=f"adds {names(only_b)}"))
+            causes.append(Cause.model_construct(code="adds-lights", text=f"adds {names(only_b)}"))
     # b's clamps are the ones a diff asks about: a fragment clamp that only cuts after
     # interpolation lets a vertex above 1 pull its whole triangle up (§8).
     if rb.fragment_clamp and lit_b is not None:
         over = (lit_b[vertices] > 1.0).any(axis=1)
         if over.any():
             unclamped = rb.light_sum_cap is None
-            causes.append(Cause(
+            causes.append(Cause.model_construct(
                 code="d1-unclamped" if unclamped else "fragment-clamp",
                 text=f"lit > 1 at {int(over.sum())}/{len(vertices)} vertices, clamped after interpolation"
                      + (" (D-1: light sum unclamped)" if unclamped else ""),
             ))
     if rb.fragment_clamp and np.nan_to_num(rb.sun_term[vertices]).any():
-        causes.append(Cause(code="d4-sun", text="adds the sun (D-4)"))
+        causes.append(Cause.model_construct(code="d4-sun", text="adds the sun (D-4)"))
     reaches_static = any(not evaluation.lights.lights.is_dynamic[r] for r in _reaching(contrib_b, vertices))
     if rb.fragment_clamp and evaluation.options.fix_d3 is False and reaches_static:
-        causes.append(Cause(code="d3-object-mode", text="static lights in OBJECT mode (D-3)"))
+        causes.append(Cause.model_construct(code="d3-object-mode", text="static lights in OBJECT mode (D-3)"))
     if not causes:
-        causes.append(Cause(code="terms", text="same lights; terms differ (normalised normals, m, ambient byte)"))
+        causes.append(Cause.model_construct(code="terms", text="same lights; terms differ (normalised normals, m, ambient byte)"))
     return tuple(causes)
 
 

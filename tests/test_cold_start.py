@@ -37,3 +37,87 @@ def test_the_aclight_script_starts_through_that_entry_point():
 
     (script,) = [e for e in entry_points(group="console_scripts") if e.name == "aclight"]
     assert script.value == "aclight.__main__:main"
+
+
+def _same(a, b) -> bool:
+    """Equal and of the same type all the way down (NaN equal to NaN)."""
+    from pydantic import BaseModel
+
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, float):
+        return a == b or (a != a and b != b)
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, BaseModel):
+        return a is b or (a.model_fields_set == b.model_fields_set and _same(list(a.__dict__.items()),
+                                                                               list(b.__dict__.items())))
+    return a == b
+
+
+def _models(x, seen):
+    from pydantic import BaseModel
+
+    if isinstance(x, BaseModel):
+        if id(x) not in seen:
+            seen[id(x)] = x
+            for v in x.__dict__.values():
+                _models(v, seen)
+    elif isinstance(x, (tuple, list)):
+        for v in x:
+            _models(v, seen)
+    elif isinstance(x, dict):
+        for v in x.values():
+            _models(v, seen)
+
+
+def test_the_diff_models_built_without_validation_are_what_validation_makes():
+    # the diff's walls, ranges, comparisons, places, causes, light refs and diagnostics are
+    # made with model_construct: validating them would build seven pydantic schemas and scan
+    # every installed distribution for pydantic plugins on each cold start
+    from conftest import FIXTURES, ROOT
+
+    from aclight import pipeline
+    from aclight.engines import Options
+
+    hall = str(ROOT / "aclight" / "data" / "holtburg-meeting-hall.log")
+    runs = [(hall, b, Options(**o)) for b in ("acdream", "acdream-fixd", "d3d-naive")
+            for o in ({}, {"leak": "player"}, {"fix_d1": True, "fix_d3": False}, {"fix_d4": False})]
+    runs += [(str(p), "acdream", Options()) for p in sorted(FIXTURES.glob("*.log"))]
+    seen: dict = {}
+    evaluated = 0
+    for path, b, options in runs:
+        try:
+            result = pipeline.diff_capture(path, "retail", b, options)
+        except Exception:  # a fixture with nothing to light: its models are checked elsewhere
+            continue
+        evaluated += 1
+        ev = result.evaluated.evaluation
+        _models([result.rows, result.causes, list(result.places.values()), ev.diagnostics,
+                 ev.lights.refs, ev.lights.skipped, result.evaluated.diagnostics], seen)
+    assert evaluated >= 12
+    kinds = {type(m).__name__ for m in seen.values()}
+    assert {"WallBrightness", "WallRange", "WallComparison", "WallPlace", "Cause", "LightRef",
+            "Diagnostic"} <= kinds
+    for m in seen.values():
+        validated = type(m)(**{k: getattr(m, k) for k in m.model_fields_set})
+        assert _same(validated, m), (type(m).__name__, m)
+
+
+def test_a_diff_of_the_hall_builds_no_pydantic_schema():
+    code = (
+        "import sys, io, contextlib\n"
+        "sys.argv = ['aclight', 'diff', 'hall']\n"
+        "from aclight.__main__ import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        main()\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "from aclight import evaluate, schemas\n"
+        "models = [getattr(m, n) for m in (evaluate, schemas) for n in dir(m)]\n"
+        "models = [c for c in models if isinstance(c, type) and issubclass(c, schemas.Model)]\n"
+        "print(len(models), sorted(c.__name__ for c in models if c.__pydantic_complete__))\n"
+    )
+    count, built = run_python(code)[-1].split(" ", 1)
+    assert int(count) > 15 and built == "[]"
