@@ -10,6 +10,7 @@ internal error (a bug).
 from __future__ import annotations
 
 import contextlib
+import copy
 import enum
 import functools
 import inspect
@@ -1150,9 +1151,32 @@ def _tidy(command, choices=None) -> None:
             _tidy(sub, choices)
 
 
-def cli_command():
-    """The click command behind ``aclight``, with the readable --help of ``_tidy``."""
-    command = typer.main.get_command(app)
+def _only(name: str | None) -> typer.Typer:
+    """``app`` with the one command (or group) ``name`` names, when it names one: the others
+    are left out of the click group; else ``app`` itself."""
+    if name is None:
+        return app
+    commands = [c for c in app.registered_commands
+                if (c.name or typer.main.get_command_name(c.callback.__name__)) == name]
+    groups = [g for g in app.registered_groups if g.name == name]
+    if len(commands) + len(groups) != 1:
+        return app
+    only = copy.copy(app)
+    only.registered_commands, only.registered_groups = commands, groups
+    return only
+
+
+def cli_command(args: list[str] | None = None):
+    """The click command behind ``aclight``, with the readable --help of ``_tidy``.
+
+    Given the command line, a line that starts with a command's name gets a group that
+    holds that command alone (building every command's parameters cost a cold start some
+    15 ms): its usage, help and errors are the same. Without one (--help, --version, no
+    command, an unknown name) or under shell completion, every command is built."""
+    name = None
+    if args and not args[0].startswith("-") and "_ACLIGHT_COMPLETE" not in os.environ:
+        name = args[0]
+    command = typer.main.get_command(_only(name))
     _tidy(command)
     return command
 
@@ -1179,7 +1203,7 @@ def main() -> None:
     if not debug:
         quiet_numeric_warnings()
     keep_freed_memory()
-    command = cli_command()
+    command = cli_command(args)
     try:
         code = command.main(args=args, prog_name="aclight", standalone_mode=False)
     except click_errors.NoArgsIsHelpError:

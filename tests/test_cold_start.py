@@ -121,3 +121,33 @@ def test_a_diff_of_the_hall_builds_no_pydantic_schema():
     )
     count, built = run_python(code)[-1].split(" ", 1)
     assert int(count) > 15 and built == "[]"
+
+
+def test_a_command_line_builds_the_command_it_names_alone(monkeypatch):
+    from aclight.cli import cli_command
+
+    every = set(cli_command().commands)
+    assert {"diff", "eval", "bench", "parse"} <= every
+    assert list(cli_command(["diff", "hall"]).commands) == ["diff"]
+    assert list(cli_command(["eval", "hall"]).commands) == ["eval"]
+    assert list(cli_command(["bench", "diff"]).commands) == ["bench"]
+    for args in ([], ["--help"], ["-h", "diff"], ["--version"], ["nosuch"], ["diff_"]):
+        assert set(cli_command(args).commands) == every, args
+    monkeypatch.setenv("_ACLIGHT_COMPLETE", "complete_bash")  # completion lists every command
+    assert set(cli_command(["diff"]).commands) == every
+
+
+def test_a_command_built_alone_reads_as_in_the_whole_group(monkeypatch):
+    from typer.testing import CliRunner
+
+    from aclight.cli import app, cli_command
+
+    for args in (["diff", "-h"], ["eval", "--help"], ["bench", "-h"], ["bench", "diff", "-h"], ["diff"],
+                 ["diff", "hall", "--tolerance", "x"], ["explain", "hall"]):
+        shown = []
+        for command in (cli_command(), cli_command(args)):
+            monkeypatch.setattr("typer.testing._get_command", lambda _, c=command: c)
+            result = CliRunner().invoke(app, args, env={"COLUMNS": "80"})
+            shown.append((result.exit_code, result.output))
+        assert shown[0] == shown[1], args
+        assert shown[0][1], args
