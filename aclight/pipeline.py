@@ -30,7 +30,6 @@ from typing import TYPE_CHECKING
 
 from .auto import Choice, apply_method
 from .bundled import resolve_capture
-from .capdiff import FrameSelector, LightDiff, diff_lights
 from .engines import Options
 from .errors import InputError, OnError, SceneStageError, UsageError
 from .evaluate import (
@@ -43,6 +42,7 @@ from .parse import read_capture as _read_whole
 from .schemas import Capture, Cell, Diagnostic, Frame
 
 if TYPE_CHECKING:
+    from .capdiff import LightDiff
     from .contracts import CaptureDiffDocument, DiffDocument, EvalDocument, ExplainDocument, MethodDoc
 
 
@@ -382,6 +382,8 @@ class CaptureDiffResult:
 
 
 def _pick_frame(path: str, index: int | None, on_error: OnError | str) -> tuple[CaptureInfo, Frame]:
+    from .capdiff import FrameSelector  # the two-capture diff's alone: a diff of one does without it
+
     with open_frames(path, on_error) as (stream, frames):
         selector = FrameSelector(stream.source, index)
         for f in frames:
@@ -397,6 +399,8 @@ def diff_two_captures(path_a: str, path_b: str, frame: int | None = None,
     """The lights of one frame of b against one frame of a (``capdiff``), each capture
     streamed: frame ``frame`` of each (negative counts from the end), by default the last
     whose world_lights header was dumped."""
+    from .capdiff import diff_lights
+
     info_a, frame_a = _pick_frame(path_a, frame, on_error)
     info_b, frame_b = _pick_frame(path_b, frame, on_error)
     return CaptureDiffResult(info_a, info_b, diff_lights(frame_a, frame_b, a_source=info_a.source, b_source=info_b.source))

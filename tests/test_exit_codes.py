@@ -110,7 +110,8 @@ def test_4_internal_error(monkeypatch, capsys, command, tmp_path):
 
 def test_a_diff_of_the_hall_loads_no_module_it_does_not_need():
     # numpy.ma (pulled in by a plain np.unique), numba and matplotlib each cost a share of a
-    # cold start that `aclight diff hall` must keep under half a second
+    # cold start that `aclight diff hall` must keep under half a second; so did numpy.random
+    # (the row hash of a reader that groups rows) and capdiff (the two-capture diff's)
     code = (
         "import sys, io, contextlib\n"
         "from aclight import cli\n"
@@ -120,7 +121,8 @@ def test_a_diff_of_the_hall_loads_no_module_it_does_not_need():
         "        cli.main()\n"
         "    except SystemExit:\n"
         "        pass\n"
-        "print(sorted(m for m in ('numpy.ma', 'numba', 'matplotlib') if m in sys.modules))\n"
+        "print(sorted(m for m in ('numpy.ma', 'numba', 'matplotlib', 'numpy.random', 'aclight.capdiff')\n"
+        "             if m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -247,9 +247,17 @@ class MemoryImage:
             self.out_of_range[index] = kind
 
 
-ROW_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
+ROW_WEIGHTS: np.ndarray | None = None
 """Odd multipliers of a row hash (fixed, so output never depends on a run: the hash only
-groups rows; equal rows are decided by comparing every lane)."""
+groups rows; equal rows are decided by comparing every lane). Made by ``row_weights`` on
+first use: numpy.random is an import a reader that groups no rows (a diff) does without."""
+
+
+def row_weights() -> np.ndarray:
+    global ROW_WEIGHTS
+    if ROW_WEIGHTS is None:
+        ROW_WEIGHTS = np.random.default_rng(20261222).integers(1, 2**63, 256, dtype=np.uint64) | np.uint64(1)
+    return ROW_WEIGHTS
 
 
 def group_rows(lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -257,7 +265,7 @@ def group_rows(lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     each group and each row's group. Rows are grouped by a hash of their lanes, then every
     row is compared with its group's first in full: a row that differs from it (a hash
     collision) is a group of its own, so two distinct rows never share a group."""
-    digest = lanes @ np.resize(ROW_WEIGHTS, lanes.shape[1])  # wraps around: a hash
+    digest = lanes @ np.resize(row_weights(), lanes.shape[1])  # wraps around: a hash
     _, first, inverse = np.unique(digest, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     same = (lanes == lanes[first[inverse]]).all(axis=1)

@@ -5,16 +5,20 @@ diagnostics, two captures' lights side by side (``diff A B``), and the parts the
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from ..capdiff import LightDiff
 from ..schemas import Capture, Diagnostic, Frame, Light, slot_label
 from .common import (
     PATH_STYLE, SEVERITY_STYLE, PlainTable, cell_name, compact_table, fixed, light_range, number, swatch, vector,
 )
+
+if TYPE_CHECKING:  # the two-capture diff's result: a diff of one capture does without capdiff
+    from ..capdiff import LightDiff
+
 
 def frame_title(frame: Frame, source: str | None = None) -> str:
     where = f"{source}, " if source else ""
