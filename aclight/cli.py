@@ -1119,6 +1119,60 @@ METAVARS = {
 """What each option's value is, for --help (typer would print Python type names)."""
 
 
+_SLOW = object()
+
+
+def _as_given(descriptor, param, value):
+    """What typer's coercion makes of ``value`` where that is the value itself: no value
+    (None), or a str, float, int or member given to a parameter of that type (a default,
+    or a string option's text); else ``_SLOW``."""
+    if value is None:  # as typer's RuntimeParam.coerce
+        return () if param.multiple or param.nargs == -1 else None
+    info = descriptor.parameter_info
+    if (descriptor.file_annotation is not None or info.parser is not None or info.min is not None
+            or info.max is not None or info.clamp):
+        return _SLOW
+    kind = descriptor.validation_annotation
+    if param.multiple or param.nargs == -1:
+        if (typing.get_origin(kind) is list and typing.get_args(kind) == (str,)
+                and isinstance(value, (list, tuple)) and all(type(v) is str for v in value)):
+            return list(value)
+        return _SLOW
+    if kind in (str, float, int) and type(value) is kind:
+        return value
+    if isinstance(kind, enum.EnumMeta) and type(value) is kind:
+        return value
+    return _SLOW
+
+
+class _QuickCoercion:
+    """Typer's coercion of one parameter, whose pydantic TypeAdapter is built only for a
+    value that needs one (``_as_given``): building the adapters of the options a command
+    line leaves at their defaults, and importing pydantic's plugin loader (importlib.metadata)
+    for the first, cost a cold start some 25 ms. Same values, same errors."""
+
+    def __init__(self, descriptor) -> None:
+        self.descriptor = descriptor
+        self.full = None
+
+    def coerce(self, value, param, ctx):
+        quick = _as_given(self.descriptor, param, value)
+        if quick is not _SLOW:
+            return quick
+        if self.full is None:
+            from typer._coercion import build_runtime_param
+
+            self.full = build_runtime_param(self.descriptor)
+        return self.full.coerce(value, param=param, ctx=ctx)
+
+
+def _quick_coercion(param) -> None:
+    """Give a typer parameter ``_QuickCoercion``, where this typer coerces through a runtime
+    parameter built on first use (typer 0.2x); other typers are left as they are."""
+    if getattr(param, "_runtime_param", False) is None and hasattr(param, "type_descriptor"):
+        param._runtime_param = _QuickCoercion(param.type_descriptor)
+
+
 def _tidy(command, choices=None) -> None:
     """--help that reads: flags without a type, values named by what they mean
     (``METAVARS``), arguments by their name alone, and the engine and method choices from
@@ -1127,6 +1181,7 @@ def _tidy(command, choices=None) -> None:
         choices = {"ENGINE": f"Engines: {', '.join(ENGINE_NAMES)}.",
                    "METHOD": f"Methods: auto, {', '.join(METHOD_NAMES)}."}
     for param in command.params:
+        _quick_coercion(param)
         if param.param_type_name == "argument":
             param.display_type_rich = lambda ctx: None  # its metavar says it
             continue
@@ -1143,6 +1198,7 @@ def _tidy(command, choices=None) -> None:
         option = _make(ctx)
         if option is not None:
             option.metavar = ""
+            _quick_coercion(option)
         return option
 
     command.get_help_option = help_option

@@ -151,3 +151,53 @@ def test_a_command_built_alone_reads_as_in_the_whole_group(monkeypatch):
             shown.append((result.exit_code, result.output))
         assert shown[0] == shown[1], args
         assert shown[0][1], args
+
+
+def _all_params(command):
+    yield from ((command, p) for p in command.params)
+    for sub in getattr(command, "commands", {}).values():
+        yield from _all_params(sub)
+
+
+def test_options_left_as_given_are_what_typers_coercion_makes_of_them():
+    # typer builds a pydantic TypeAdapter per option on first use, and the first one imports
+    # pydantic's plugin loader (importlib.metadata): a value that is already what the option
+    # takes (None, a str for a str, a default float, an enum member) is taken as it is
+    from typer._click import Context
+    from typer._coercion import build_runtime_param
+
+    from aclight import cli
+
+    samples = [None, "", "1.5", "3", "retail", "pool", "x,y", 1.0, 0.0, 2, True, cli.FixDSet.pool,
+               cli.View.eye, ("hall",), ["a", "b"], ("a", 1)]
+    root = cli.cli_command()
+    quick = kinds = 0
+    for command, param in _all_params(root):
+        assert isinstance(param._runtime_param, cli._QuickCoercion), (command.name, param.name)
+        ctx = Context(command)
+        default = param.default if not callable(param.default) else None
+        for value in [*samples, default]:
+            given = cli._as_given(param.type_descriptor, param, value)
+            if given is cli._SLOW:
+                continue
+            made = build_runtime_param(param.type_descriptor).coerce(value, param=param, ctx=ctx)
+            assert type(made) is type(given) and made == given, (command.name, param.name, value)
+            quick += 1
+        kinds += 1
+    assert kinds > 100 and quick > 400
+
+
+def test_a_diff_of_the_hall_builds_no_typeadapter_and_reads_no_distribution():
+    code = (
+        "import sys, io, contextlib\n"
+        "sys.argv = ['aclight', 'diff', 'hall']\n"
+        "from aclight.__main__ import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        main()\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted(m for m in ('importlib.metadata', 'pydantic.type_adapter', 'pydantic.plugin._loader')\n"
+        "             if m in sys.modules))\n"
+    )
+    assert run_python(code)[-1] == "[]"
