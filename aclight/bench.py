@@ -363,7 +363,8 @@ def cold_start(args: list[str], runs: int = 5) -> ColdStart:
     import statistics
 
     command = [sys.executable, "-m", "aclight", *args]
-    imports = [sys.executable, "-c", "import aclight.cli"]
+    # as the entry point imports it (aclight.__main__): the cyclic collector paused, then frozen
+    imports = [sys.executable, "-c", "import gc; gc.disable(); import aclight.cli; gc.freeze()"]
     bare = [sys.executable, "-c", "pass"]
     _wall(command)  # one warm-up run fills the OS file cache, as a user's second run has
     times = [_wall(command) for _ in range(runs)]
