@@ -10,6 +10,7 @@ internal error (a bug).
 from __future__ import annotations
 
 import contextlib
+import copy
 import enum
 import functools
 import inspect
@@ -1118,6 +1119,60 @@ METAVARS = {
 """What each option's value is, for --help (typer would print Python type names)."""
 
 
+_SLOW = object()
+
+
+def _as_given(descriptor, param, value):
+    """What typer's coercion makes of ``value`` where that is the value itself: no value
+    (None), or a str, float, int or member given to a parameter of that type (a default,
+    or a string option's text); else ``_SLOW``."""
+    if value is None:  # as typer's RuntimeParam.coerce
+        return () if param.multiple or param.nargs == -1 else None
+    info = descriptor.parameter_info
+    if (descriptor.file_annotation is not None or info.parser is not None or info.min is not None
+            or info.max is not None or info.clamp):
+        return _SLOW
+    kind = descriptor.validation_annotation
+    if param.multiple or param.nargs == -1:
+        if (typing.get_origin(kind) is list and typing.get_args(kind) == (str,)
+                and isinstance(value, (list, tuple)) and all(type(v) is str for v in value)):
+            return list(value)
+        return _SLOW
+    if kind in (str, float, int) and type(value) is kind:
+        return value
+    if isinstance(kind, enum.EnumMeta) and type(value) is kind:
+        return value
+    return _SLOW
+
+
+class _QuickCoercion:
+    """Typer's coercion of one parameter, whose pydantic TypeAdapter is built only for a
+    value that needs one (``_as_given``): building the adapters of the options a command
+    line leaves at their defaults, and importing pydantic's plugin loader (importlib.metadata)
+    for the first, cost a cold start some 25 ms. Same values, same errors."""
+
+    def __init__(self, descriptor) -> None:
+        self.descriptor = descriptor
+        self.full = None
+
+    def coerce(self, value, param, ctx):
+        quick = _as_given(self.descriptor, param, value)
+        if quick is not _SLOW:
+            return quick
+        if self.full is None:
+            from typer._coercion import build_runtime_param
+
+            self.full = build_runtime_param(self.descriptor)
+        return self.full.coerce(value, param=param, ctx=ctx)
+
+
+def _quick_coercion(param) -> None:
+    """Give a typer parameter ``_QuickCoercion``, where this typer coerces through a runtime
+    parameter built on first use (typer 0.2x); other typers are left as they are."""
+    if getattr(param, "_runtime_param", False) is None and hasattr(param, "type_descriptor"):
+        param._runtime_param = _QuickCoercion(param.type_descriptor)
+
+
 def _tidy(command, choices=None) -> None:
     """--help that reads: flags without a type, values named by what they mean
     (``METAVARS``), arguments by their name alone, and the engine and method choices from
@@ -1126,6 +1181,7 @@ def _tidy(command, choices=None) -> None:
         choices = {"ENGINE": f"Engines: {', '.join(ENGINE_NAMES)}.",
                    "METHOD": f"Methods: auto, {', '.join(METHOD_NAMES)}."}
     for param in command.params:
+        _quick_coercion(param)
         if param.param_type_name == "argument":
             param.display_type_rich = lambda ctx: None  # its metavar says it
             continue
@@ -1142,6 +1198,7 @@ def _tidy(command, choices=None) -> None:
         option = _make(ctx)
         if option is not None:
             option.metavar = ""
+            _quick_coercion(option)
         return option
 
     command.get_help_option = help_option
@@ -1150,9 +1207,32 @@ def _tidy(command, choices=None) -> None:
             _tidy(sub, choices)
 
 
-def cli_command():
-    """The click command behind ``aclight``, with the readable --help of ``_tidy``."""
-    command = typer.main.get_command(app)
+def _only(name: str | None) -> typer.Typer:
+    """``app`` with the one command (or group) ``name`` names, when it names one: the others
+    are left out of the click group; else ``app`` itself."""
+    if name is None:
+        return app
+    commands = [c for c in app.registered_commands
+                if (c.name or typer.main.get_command_name(c.callback.__name__)) == name]
+    groups = [g for g in app.registered_groups if g.name == name]
+    if len(commands) + len(groups) != 1:
+        return app
+    only = copy.copy(app)
+    only.registered_commands, only.registered_groups = commands, groups
+    return only
+
+
+def cli_command(args: list[str] | None = None):
+    """The click command behind ``aclight``, with the readable --help of ``_tidy``.
+
+    Given the command line, a line that starts with a command's name gets a group that
+    holds that command alone (building every command's parameters cost a cold start some
+    15 ms): its usage, help and errors are the same. Without one (--help, --version, no
+    command, an unknown name) or under shell completion, every command is built."""
+    name = None
+    if args and not args[0].startswith("-") and "_ACLIGHT_COMPLETE" not in os.environ:
+        name = args[0]
+    command = typer.main.get_command(_only(name))
     _tidy(command)
     return command
 
@@ -1179,7 +1259,7 @@ def main() -> None:
     if not debug:
         quiet_numeric_warnings()
     keep_freed_memory()
-    command = cli_command()
+    command = cli_command(args)
     try:
         code = command.main(args=args, prog_name="aclight", standalone_mode=False)
     except click_errors.NoArgsIsHelpError:
