@@ -203,7 +203,7 @@ over it: when they already show a cell that rules ``select8`` out (the one fact 
 hold for every cell), the reachable pairs are scaled up from the sample (an estimate for
 the cost model only) instead of computed for every cell."""
 
-FIRST_SAMPLE_CELLS = 8
+FIRST_SAMPLE_CELLS = 4
 """A first, smaller sample, taken when the reachable pairs cannot change the choice: when
 ``culled`` costs no more than any dense method whatever the count (its compiled kernel:
 less overhead and less a pair, over no more pairs), only ``select8`` can beat it, and one
