@@ -519,3 +519,16 @@ def test_cli_eval_refuses_an_unknown_method():
     assert "nosuch" in flat(result.stderr)
     result = run("eval", HALL, "--method", "culed")
     assert result.exit_code == EXIT_USAGE and "did you mean 'culled'" in flat(result.stderr)
+
+
+def test_chart_labels_that_would_print_over_each_other_are_raised():
+    from aclight.report.charts import _label_levels
+
+    # culled and auto at 0 steps and nearly the same time: auto's label goes up a step
+    assert _label_levels([(0.0079, 0.0, "culled"), (0.0080, 0.0, "auto")]) == [0, 1]
+    # a third near both goes up two; one a decade away, or at another error, stays down
+    got = _label_levels([(0.0079, 0.0, "culled"), (0.0080, 0.0, "auto"), (0.0081, 0.0, "compiled C"),
+                         (0.2, 0.0, "float32"), (0.0080, 1.0, "select8")])
+    assert got == [0, 1, 2, 0, 0]
+    # the order the rows come in does not matter, only where they lie
+    assert _label_levels([(0.0080, 0.0, "auto"), (0.0079, 0.0, "culled")]) == [1, 0]

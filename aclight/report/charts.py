@@ -24,6 +24,34 @@ if TYPE_CHECKING:  # the rows' type only: the bench is a producer, charts draw w
 
 FORMATS = (".png", ".svg")
 
+LABEL_STEP_PT = 9
+"""Points a point's label is raised by for each label it would run into."""
+LABEL_CHAR_DECADES = 0.045
+"""The width of one character of a 7-point label, in decades of a panel's log time axis
+(a panel spans about 3 decades in some 350 pixels)."""
+
+
+def _label_levels(points: Sequence[tuple[float, float, str]]) -> list[int]:
+    """For each (time, error, label), how many steps its label is raised so that it does
+    not run into the label of a point at the same error a little to its left (labels are
+    written to the right of their point): methods of equal error and near times (culled
+    and auto, exact and float32-checked at 0 steps) would print over each other."""
+    import math
+
+    order = sorted(range(len(points)), key=lambda k: (points[k][1], points[k][0]))
+    placed: list[tuple[float, float, int, int]] = []  # (log time, error, level, label length)
+    levels = [0] * len(points)
+    for k in order:
+        t, err, label = points[k]
+        x = math.log10(t) if t > 0 else -12.0
+        level = 0
+        while any(e == err and lv == level and x - px < LABEL_CHAR_DECADES * n
+                  for px, e, lv, n in placed):
+            level += 1
+        placed.append((x, err, level, len(label)))
+        levels[k] = level
+    return levels
+
 
 def write_charts(rows: Sequence[MethodRow], path: str | Path,
                  fronts: Mapping[str, Sequence[MethodRow]] | None = None) -> Path:
@@ -54,11 +82,12 @@ def write_charts(rows: Sequence[MethodRow], path: str | Path,
         ax.set_visible(False)
     for ax, scene in zip(axes, scenes):
         mine = [r for r in rows if r.scene == scene]
-        for r in mine:
+        levels = _label_levels([(r.median_s, r.vertex_error.max, r.method) for r in mine])
+        for r, level in zip(mine, levels):
             ax.scatter(r.median_s, r.vertex_error.max, color=colours[r.method], s=40, zorder=3,
                        edgecolor="black" if r.chosen_by_auto else "none", label=r.method)
             ax.annotate(r.method, (r.median_s, r.vertex_error.max), fontsize=7,
-                        xytext=(4, 4), textcoords="offset points")
+                        xytext=(4, 4 + LABEL_STEP_PT * level), textcoords="offset points")
         front = list((fronts or {}).get(scene, ()))
         ax.plot([r.median_s for r in front], [r.vertex_error.max for r in front],
                 color="grey", linestyle="--", linewidth=1, zorder=2, label="Pareto front")
