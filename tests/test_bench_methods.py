@@ -532,3 +532,5 @@ def test_chart_labels_that_would_print_over_each_other_are_raised():
     assert got == [0, 1, 2, 0, 0]
     # the order the rows come in does not matter, only where they lie
     assert _label_levels([(0.0080, 0.0, "auto"), (0.0079, 0.0, "culled")]) == [1, 0]
+    # an error the axis draws at 0 (float32-checked's hundredths of a step) shares 0's row
+    assert _label_levels([(0.6, 0.0004, "float32-checked"), (1.1, 0.0, "exact")]) == [0, 1]

@@ -38,17 +38,20 @@ def _label_levels(points: Sequence[tuple[float, float, str]]) -> list[int]:
     and auto, exact and float32-checked at 0 steps) would print over each other."""
     import math
 
-    order = sorted(range(len(points)), key=lambda k: (points[k][1], points[k][0]))
-    placed: list[tuple[float, float, int, int]] = []  # (log time, error, level, label length)
+    def height(err: float) -> int:  # errors the symlog axis draws at one height: a row
+        return 0 if not err > 1e-3 else 1 + round(4 * (math.log10(err) + 3))
+
+    order = sorted(range(len(points)), key=lambda k: (height(points[k][1]), points[k][0]))
+    placed: list[tuple[float, int, int, int]] = []  # (log time, row, level, label length)
     levels = [0] * len(points)
     for k in order:
         t, err, label = points[k]
-        x = math.log10(t) if t > 0 else -12.0
+        x, row = (math.log10(t) if t > 0 else -12.0), height(err)
         level = 0
-        while any(e == err and lv == level and x - px < LABEL_CHAR_DECADES * n
-                  for px, e, lv, n in placed):
+        while any(r == row and lv == level and x - px < LABEL_CHAR_DECADES * n
+                  for px, r, lv, n in placed):
             level += 1
-        placed.append((x, err, level, len(label)))
+        placed.append((x, row, level, len(label)))
         levels[k] = level
     return levels
 
