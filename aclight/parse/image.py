@@ -882,7 +882,7 @@ def _decode(
                 F = raw.view(np.float32).astype(np.float64)
             I = np.zeros(raw.shape, np.int64)
             I[:, _INT_COLS] = raw[:, _INT_COLS].view(np.int32)
-            L = np.repeat(direct.line[frame_of, where][:, None], raw.shape[1], axis=1)
+            L = np.broadcast_to(direct.line[frame_of, where][:, None], raw.shape)  # one line a light
         kind = I[:, _COL["info.type"]]
         if direct is not None:
             # every word captured exactly, every float finite (checked): only the type can
