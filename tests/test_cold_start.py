@@ -104,8 +104,7 @@ def test_the_diff_models_built_without_validation_are_what_validation_makes():
         assert _same(validated, m), (type(m).__name__, m)
 
 
-def test_a_diff_of_the_hall_builds_no_pydantic_schema():
-    code = (
+AFTER_A_DIFF_OF_THE_HALL = (
         "import sys, io, contextlib\n"
         "sys.argv = ['aclight', 'diff', 'hall']\n"
         "from aclight.__main__ import main\n"
@@ -114,6 +113,13 @@ def test_a_diff_of_the_hall_builds_no_pydantic_schema():
         "        main()\n"
         "    except SystemExit:\n"
         "        pass\n"
+)
+"""A fresh interpreter's code that runs `aclight diff hall` as the command does, quietly: what
+follows it looks at what the diff left behind."""
+
+
+def test_a_diff_of_the_hall_builds_no_pydantic_schema():
+    code = AFTER_A_DIFF_OF_THE_HALL + (
         "from aclight import evaluate, schemas\n"
         "models = [getattr(m, n) for m in (evaluate, schemas) for n in dir(m)]\n"
         "models = [c for c in models if isinstance(c, type) and issubclass(c, schemas.Model)]\n"
@@ -188,15 +194,7 @@ def test_options_left_as_given_are_what_typers_coercion_makes_of_them():
 
 
 def test_a_diff_of_the_hall_builds_no_typeadapter_and_reads_no_distribution():
-    code = (
-        "import sys, io, contextlib\n"
-        "sys.argv = ['aclight', 'diff', 'hall']\n"
-        "from aclight.__main__ import main\n"
-        "with contextlib.redirect_stdout(io.StringIO()):\n"
-        "    try:\n"
-        "        main()\n"
-        "    except SystemExit:\n"
-        "        pass\n"
+    code = AFTER_A_DIFF_OF_THE_HALL + (
         "print(sorted(m for m in ('importlib.metadata', 'pydantic.type_adapter', 'pydantic.plugin._loader')\n"
         "             if m in sys.modules))\n"
     )
