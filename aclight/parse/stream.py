@@ -454,8 +454,8 @@ class CaptureParser:
         if decoded is None:
             texts = text[start:end].split("\n")
             texts.pop()
-            for i, text in enumerate(texts):
-                self._record(text.removesuffix("\r"), line + 1 + i)
+            for i, record in enumerate(texts):
+                self._record(record.removesuffix("\r"), line + 1 + i)
             self.lines = line + len(texts)
             return self.lines
         n_lines, other, texts, addresses, counts, words = decoded
@@ -820,9 +820,9 @@ def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, en
     # the blank before each token: the records of one length (a script prints a few) as
     # rows of bytes 9 apart, from the blank before the address
     for c in set(counts.tolist()):
-        at = s[counts == c] + 8
+        blanks = s[counts == c] + 8
         row = as_strided(text, (len(text) - 9 * c, c + 1), (1, 9))
-        if not (row[at] == 32).all():
+        if not (row[blanks] == 32).all():
             return None
     # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
     # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
