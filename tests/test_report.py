@@ -145,3 +145,14 @@ def test_the_bench_tables_style_their_figures_instead_of_printing_markup():
                           import_median_s=0.15, interpreter_median_s=0.02, target_s=0.5)
     shown = text_of(report.cold_start_table([row]), width=160)
     assert "0.450" in shown and "0.90×" in shown and "[" not in shown
+
+
+def test_the_cold_start_table_fits_80_columns_uncut():
+    from types import SimpleNamespace
+
+    rows = [SimpleNamespace(command=c, runs=7, median_s=0.463, min_s=0.417, max_s=0.681,
+                            import_median_s=0.206, interpreter_median_s=0.013, target_s=0.5)
+            for c in ("aclight diff hall", "aclight --version")]
+    shown = text_of(report.cold_start_table(rows), width=80)
+    assert "…" not in shown and "0.417–0.681" in shown and "0.93× of 0.5" in shown
+    assert max(len(line) for line in shown.splitlines()) <= 80

@@ -141,16 +141,18 @@ def parse_table(rows, memory=()) -> Table:
 def cold_start_table(rows) -> Table:
     """`aclight bench diff`: a row a command, timed from a cold start."""
     table = PlainTable(title="cold start, fresh process per run", title_justify="left")
-    for name in ("command", "runs", "median s", "min–max s", "imports s", "python alone s", "target s", "ratio"):
-        table.add_column(name, justify="left" if name == "command" else "right")
+    # (the median over its range, and the ratio of its target: the table fits 80 columns)
+    for name in ("command", "runs", "median s (min–max)", "imports s", "python alone s", "vs target s"):
+        table.add_column(name, justify="left" if name == "command" else "right",
+                         no_wrap=name in ("median s (min–max)", "vs target s"))
     for r in rows:
         style = "green" if r.median_s <= r.target_s else "red"
         table.add_row(
-            r.command, str(r.runs), Text(f"{r.median_s:.3f}", style=style),
-            f"{r.min_s:.3f}–{r.max_s:.3f}",
+            r.command, str(r.runs),
+            Text.assemble((f"{r.median_s:.3f}", style), f"\n{r.min_s:.3f}–{r.max_s:.3f}"),
             f"{r.import_median_s:.3f} ({r.import_median_s / r.median_s:.0%})",
             f"{r.interpreter_median_s:.3f}",
-            f"{r.target_s:.1f}", Text(f"{r.median_s / r.target_s:.2f}×", style=style),
+            Text(f"{r.median_s / r.target_s:.2f}× of {r.target_s:.1f}", style=style),
         )
     return table
 
