@@ -175,3 +175,6 @@ def test_a_full_text_cache_keeps_what_the_batch_still_needs(monkeypatch):
     monkeypatch.setattr(jsonout, "_WRITE_BATCH", 5)
     assert json.loads(streamed(data)) == honest
     assert honest == json.loads(read_text(data).model_dump_json())
+    # and the formats of whole runs of lights, dropped at every turn, are made again right
+    monkeypatch.setattr(jsonout, "_FORM_CHARS", 0)
+    assert json.loads(streamed(data)) == honest

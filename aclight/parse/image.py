@@ -405,25 +405,26 @@ class LightColumns:
         return _LightRows(self, lo, hi)
 
     @staticmethod
-    def spans(parts: list[LightColumns]) -> list[LightColumns]:
-        """The same rows in fewer sets: consecutive rows of the same columns (the frames of
-        one batch) taken as one slice, not copied."""
+    def spans(parts: list[LightColumns]) -> list[tuple[LightColumns, int]]:
+        """The same rows in fewer sets, each with how many of `parts` it holds: consecutive
+        rows of the same columns (the frames of one batch) taken as one slice, not copied."""
         if len(parts) == 1:
-            return parts
-        spans: list[list] = []  # [columns, first row, past the last] or [part]
+            return [(parts[0], 1)]
+        spans: list[list] = []  # [parts, columns, first row, past the last] or [1, part]
         for p in parts:
             w = p.within
-            if w is not None and spans and len(spans[-1]) == 3 and spans[-1][0] is w[0] and spans[-1][2] == w[1]:
-                spans[-1][2] = w[2]
+            if w is not None and spans and len(spans[-1]) == 4 and spans[-1][1] is w[0] and spans[-1][3] == w[1]:
+                spans[-1][3] = w[2]
+                spans[-1][0] += 1
             else:
-                spans.append(list(w) if w is not None else [p])
+                spans.append([1, *w] if w is not None else [1, p])
         out = []
         for span in spans:
-            if len(span) == 1:
-                out.append(span[0])
+            if len(span) == 2:
+                out.append((span[1], 1))
             else:
-                whole, lo, hi = span
-                out.append(whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi))
+                taken, whole, lo, hi = span
+                out.append((whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi), taken))
         return out
 
     def take(self, rows: np.ndarray) -> LightColumns:

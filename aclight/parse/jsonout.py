@@ -33,6 +33,9 @@ per-call cost (the parser's batch, ``image.MAX_BATCH``), few enough that the tex
 once stays a few MB (about 3.5 MB for 128 hits of the hall's 40 lights)."""
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
+_FORM_CHARS = 1 << 23
+"""Characters of run formats kept before they are dropped and made afresh: a hall's
+static lights make one format of about 20 KB; a moving light makes a new one each hit."""
 
 
 @dataclass
@@ -50,7 +53,15 @@ class JsonWriter:
     frames_written: int = 0
     lights_written: int = 0
     _open: bool = False
-    _templates: dict[bytes, tuple[str, str]] = field(default_factory=dict)
+    _ids: dict[bytes, int] = field(default_factory=dict)
+    """The template of each distinct light seen lately (``_distinct``), by its lanes."""
+    _texts: dict[int, tuple[str, str]] = field(default_factory=dict)
+    """Each template by its number: a light's JSON before and after its line number. A
+    number is never given to another light, so a format made of them stays true."""
+    _forms: dict[bytes, list] = field(default_factory=dict)
+    """A run of templates (by their numbers) as the text around its lines (``_form``)."""
+    _form_chars: int = 0
+    _made: int = 0
     _last: list[tuple[str, int]] = field(default_factory=list)
     _headers: dict[tuple, str] = field(default_factory=dict)
 
@@ -141,42 +152,36 @@ class JsonWriter:
             if frame.world is not None:
                 for cols in frame.world.columns:
                     by_list.setdefault(cols.list_name, []).append((k, cols))
-        per_frame: list[list[tuple[str, list[str], LightColumns]]] = [[] for _ in frames]
+        per_frame: list[list[str]] = [[] for _ in frames]
+        counts = [0] * len(frames)
         for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
             parts = by_list[list_name]
-            texts = []
-            for cols in LightColumns.spans([c for _, c in parts]):
-                texts += self._columns_json(cols)
-            at = 0
-            for k, cols in parts:
-                n = len(cols)
-                per_frame[k].append((list_name, texts[at : at + n], cols))
-                at += n
+            texts: list[str] = []
+            for cols, taken in LightColumns.spans([c for _, c in parts]):
+                texts += self._runs_json(cols, [len(c) for _, c in parts[len(texts) : len(texts) + taken]])
+            for (k, cols), text in zip(parts, texts):
+                if text:
+                    per_frame[k].append(text)
+                    counts[k] += len(cols)
         out = []
         for k, frame in enumerate(frames):
-            runs = per_frame[k]
             fallback = frame.world.fallback if frame.world is not None else None
-            if fallback:
+            if fallback:  # in slot order among the plain lights: each light's own text
                 items = [(_LIST_ORDER[l.list], l.index, l.model_dump_json()) for l in fallback]
-                for list_name, texts, cols in runs:
-                    order = _LIST_ORDER[list_name]
-                    items.extend(zip([order] * len(texts), cols.slots.tolist(), texts))
+                for cols in frame.world.columns:
+                    order = _LIST_ORDER[cols.list_name]
+                    items.extend(zip([order] * len(cols), cols.slots.tolist(), self._light_texts(cols)))
                 items.sort(key=lambda t: (t[0], t[1]))
                 out.append((",".join(t[2] for t in items), len(items)))
-            elif len(runs) == 1:
-                out.append((",".join(runs[0][1]), len(runs[0][1])))
-            elif runs:
-                texts = [t for _, ts, _ in runs for t in ts]
-                out.append((",".join(texts), len(texts)))
             else:
-                out.append(("", 0))
+                out.append((",".join(per_frame[k]), counts[k]))
         return out
 
-    def _columns_json(self, cols: LightColumns) -> list[str]:
-        """The JSON of each light of `cols`: distinct lights are formatted once."""
+    def _distinct(self, cols: LightColumns) -> tuple[list[int], np.ndarray]:
+        """The template of each distinct light of `cols` (same slot, words and states: the
+        same text but for its line), made where it is new, and the distinct light of each
+        row."""
         n = len(cols)
-        if n == 0:
-            return []
         # What a light's text depends on, as 64-bit lanes: its slot, the float fields as
         # floats, the others as ints, and what is known of each field (the line is put in
         # afterwards).
@@ -188,20 +193,61 @@ class JsonWriter:
         lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
         first, inverse = group_rows(lanes)  # two distinct lights never share a text
         keys = [lanes[f].tobytes() for f in first.tolist()]
-        missing = [k for k, b in enumerate(keys) if b not in self._templates]
+        missing = [k for k, b in enumerate(keys) if b not in self._ids]
         if missing:
-            if len(self._templates) + len(missing) > _TEMPLATE_CACHE:
+            if len(self._ids) + len(missing) > _TEMPLATE_CACHE:
                 # start afresh, but with the texts this call still needs
-                self._templates = {b: self._templates[b] for b in keys if b in self._templates}
+                self._ids = {b: self._ids[b] for b in keys if b in self._ids}
+                self._texts = {i: self._texts[i] for i in self._ids.values()}
             records = light_records(cols.take(first[missing]))
             for k, record in zip(missing, records):
-                self._templates[keys[k]] = _split_at_line(record)
-        templates = [self._templates[b] for b in keys]
-        pre = [t[0] for t in templates]
-        post = [t[1] for t in templates]
-        at = inverse.tolist()
-        lines = map(str, cols.lines().tolist())
-        return list(map("".join, zip(map(pre.__getitem__, at), lines, map(post.__getitem__, at))))
+                self._ids[keys[k]] = self._made
+                self._texts[self._made] = _split_at_line(record)
+                self._made += 1
+        return [self._ids[b] for b in keys], inverse
+
+    def _light_texts(self, cols: LightColumns) -> list[str]:
+        """The JSON of each light of `cols`."""
+        if not len(cols):
+            return []
+        ids, inverse = self._distinct(cols)
+        texts = [self._texts[i] for i in ids]
+        return [f"{texts[i][0]}{line}{texts[i][1]}" for i, line in zip(inverse.tolist(), cols.lines().tolist())]
+
+    def _runs_json(self, cols: LightColumns, sizes: list[int]) -> list[str]:
+        """The JSON of the lights of each run of `sizes` rows of `cols` (a frame's lights
+        of one list), joined. A capture repeats a frame's lights hit after hit: each
+        sequence of distinct lights is made into one format once, then given its lines."""
+        if not len(cols):
+            return [""] * len(sizes)
+        ids, inverse = self._distinct(cols)
+        key = np.asarray(ids, np.int64)[inverse].tobytes()
+        lines = cols.lines().tolist()
+        out = []
+        at = 0
+        for n in sizes:
+            run = key[8 * at : 8 * (at + n)]
+            form = self._forms.get(run)
+            if form is None:
+                if self._form_chars > _FORM_CHARS:
+                    self._forms, self._form_chars = {}, 0
+                form = self._forms[run] = _form([self._texts[ids[i]] for i in inverse[at : at + n].tolist()])
+                self._form_chars += sum(map(len, form[::2]))
+            text = form.copy()
+            text[1::2] = map(str, lines[at : at + n])
+            out.append("".join(text))
+            at += n
+        return out
+
+
+def _form(templates: list[tuple[str, str]]) -> list:
+    """A run of lights' templates joined by commas, as the text between their line numbers
+    with a None where each number goes."""
+    form: list = [templates[0][0]]
+    for k, (_, after) in enumerate(templates):
+        form.append(None)
+        form.append(f"{after},{templates[k + 1][0]}" if k + 1 < len(templates) else after)
+    return form
 
 
 def _split_at_line(record: dict) -> tuple[str, str]:
