@@ -74,7 +74,8 @@ class FrameStream:
 
     def feed_data(self, data: bytes) -> list[FrameData]:
         """Decoded frames completed by these bytes (for following a growing log)."""
-        return self._checked(self.parser.feed(self.decoder.feed(data)))
+        text = self.decoder.feed(data)
+        return self._checked(self.parser.feed(text, self.decoder.raw))
 
     def settle(self) -> list[Frame]:
         """Frames completed once a quiet input's encoding is settled (``Decoder.settle``)."""

@@ -325,18 +325,21 @@ class BulkReader:
         self._newlines: np.ndarray | None = None
         self._words: np.ndarray | None = None
         self._raw = b""
+        self._given: bytes | None = None
         self._pool: np.ndarray | None = None
         self._last_plan: _Plan | None = None
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
 
-    def begin(self, text: str) -> None:
-        """A new chunk: the blocks held from the last one must have been flushed."""
+    def begin(self, text: str, raw: bytes | None = None) -> None:
+        """A new chunk (`raw` its bytes, when at hand): the blocks held from the last one
+        must have been flushed."""
         self._text, self._ascii = text, text.isascii()
         self._buf = self._newlines = None
+        self._given = raw if self._ascii and raw is not None and len(raw) == len(text) else None
 
     def _prepare(self) -> None:
-        raw = self._raw = self._text.encode("ascii")
+        raw = self._raw = self._given if self._given is not None else self._text.encode("ascii")
         # The bytes go into one buffer kept from chunk to chunk (a fresh one a chunk costs
         # its page faults), with zeros past the end: a key read past a short last line
         # meets bytes no key has.

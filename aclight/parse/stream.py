@@ -200,8 +200,9 @@ class CaptureParser:
         )
 
     # -- feeding -------------------------------------------------------------------------
-    def feed(self, text: str) -> list[FrameData]:
+    def feed(self, text: str, raw: bytes | None = None) -> list[FrameData]:
         """Consume complete lines (text ending in a newline); return the frames finished.
+        `raw`, when given, is the text's bytes, one for each character if it is ASCII.
 
         A line longer than MAX_LINE_CHARS is reported and skipped, never parsed.
         """
@@ -217,14 +218,14 @@ class CaptureParser:
                 self._say(self.lines, "warning", "line-too-long", msg)
                 done = end + 1
             if done:
-                text = text[done:]
-        self._feed(text)
+                text, raw = text[done:], None
+        self._feed(text, raw)
         return self._take_decoded()
 
-    def _feed(self, text: str) -> None:
+    def _feed(self, text: str, raw: bytes | None = None) -> None:
         if not text.endswith("\n"):  # no piece matches a line without its end: drop it at
-            text = text[: text.rfind("\n") + 1]  # once, not retried at each character
-        self._bulk.begin(text)
+            text, raw = text[: text.rfind("\n") + 1], None  # once, not retried at each character
+        self._bulk.begin(text, raw)
         self._feed_pieces(text, *(self._bulk.pieces() or _pattern_pieces(text)))
 
     def _feed_pieces(self, text: str, kinds: list, starts: list, ends: list, counts: list) -> None:

@@ -41,19 +41,33 @@ SNIFF_BYTES = 4096
 """How much of a file the encoding is chosen from, unless the input goes quiet first."""
 
 
+_LINE_SAFE = ("utf-8", "cp1252")
+"""Encodings in which byte 0x0A is a newline and never part of another character, even in
+a malformed sequence: their bytes can be cut at line ends and each piece decoded alone."""
+
+
 class Decoder:
     """Incremental bytes -> text, split on the last line end. CRLF is left as it is: the
     parser takes one CR off each line where it reads it (folding it here cost a pass over
-    every byte)."""
+    every byte).
+
+    In an encoding of `_LINE_SAFE` the bytes are cut at their last newline and only whole
+    lines are decoded, in one call; ``raw`` then holds the bytes of the text last returned
+    (the same characters when that text is ASCII), so a reader of bytes need not encode
+    the text again."""
 
     def __init__(self) -> None:
         self.encoding: str | None = None
         self._decoder: codecs.IncrementalDecoder | None = None
         self._head = b""
         self._tail = ""
+        self._held = b""  # a line-safe encoding's bytes after the last newline
+        self._ended = False  # the last feed was the final one
+        self.raw: bytes | None = None
 
     def feed(self, data: bytes, final: bool = False) -> str:
         """Text of every complete line so far (each ending in "\\n")."""
+        self.raw = None
         if self._decoder is None:
             self._head += data
             if len(self._head) < SNIFF_BYTES and not final:
@@ -62,10 +76,28 @@ class Decoder:
             self.encoding, bom = sniff_encoding(data)
             self._decoder = codecs.getincrementaldecoder(self.encoding)(errors="replace")
             data = data[bom:]
+        if self.encoding in _LINE_SAFE:
+            return self._whole_lines(data, final)
         text = self._tail + self._decoder.decode(data, final)
         cut = text.rfind("\n") + 1
         self._tail = text[cut:]
         return text[:cut]
+
+    def _whole_lines(self, data: bytes, final: bool) -> str:
+        self._ended = final
+        if final:
+            data = self._held + data
+            cut = data.rfind(b"\n") + 1
+            self._held = data[cut:]
+            return data[:cut].decode(self.encoding, "replace")
+        cut = data.rfind(b"\n") + 1
+        if not cut:
+            self._held += data
+            return ""
+        whole = self._held + memoryview(data)[:cut] if self._held or cut < len(data) else data
+        self._held = data[cut:]
+        self.raw = whole
+        return whole.decode(self.encoding, "replace")
 
     def settle(self) -> str:
         """The input has gone quiet before SNIFF_BYTES arrived (a live log between two
@@ -86,7 +118,11 @@ class Decoder:
     @property
     def partial(self) -> str:
         """The last, unfinished line (no line end yet), less a CR that may be half a CRLF."""
-        return self._tail.removesuffix("\r")
+        tail = self._tail
+        if self._held:  # as an incremental decoder has it: a character cut short waits
+            decoder = codecs.getincrementaldecoder(self.encoding)(errors="replace")
+            tail = decoder.decode(self._held, self._ended)
+        return tail.removesuffix("\r")
 
 
 def _after_last_line_end(data: bytes, encoding: str, bom: int) -> int:
