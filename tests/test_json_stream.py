@@ -178,3 +178,24 @@ def test_a_full_text_cache_keeps_what_the_batch_still_needs(monkeypatch):
     # and the formats of whole runs of lights, dropped at every turn, are made again right
     monkeypatch.setattr(jsonout, "_FORM_CHARS", 0)
     assert json.loads(streamed(data)) == honest
+
+
+def test_a_dynamic_light_with_a_static_lights_words_keeps_its_list():
+    # the same words in static slot 0 and dynamic slot 0: one text was made for both, and
+    # the dynamic light was written as the static one
+    from conftest import DYNAMIC0, STATIC0, WORLD, light_words, mem_records
+
+    words = light_words(pos=(10.0, 20.0, 2.0))
+    hit = "".join([
+        "ACL1 begin DrawEnvCell\n",
+        mem_records(WORLD, [0x3E4CCCCD] * 3 + [0] * 7),
+        mem_records(WORLD + 0x104, [1]),
+        mem_records(WORLD + 0x35A8, [1]),
+        mem_records(STATIC0, words),
+        mem_records(DYNAMIC0, words),
+        "ACL1 end DrawEnvCell\n",
+    ])
+    data = (hit * 3).encode()
+    doc = json.loads(streamed(data))
+    assert [(l["list"], l["index"]) for l in doc["frames"][0]["lights"]] == [("static", 0), ("dynamic", 0)]
+    assert doc == json.loads(read_text(data).model_dump_json())

@@ -178,16 +178,16 @@ class JsonWriter:
         return out
 
     def _distinct(self, cols: LightColumns) -> tuple[list[int], np.ndarray]:
-        """The template of each distinct light of `cols` (same slot, words and states: the
-        same text but for its line), made where it is new, and the distinct light of each
+        """The template of each distinct light of `cols` (same list, slot, words and states:
+        the same text but for its line), made where it is new, and the distinct light of each
         row."""
         n = len(cols)
-        # What a light's text depends on, as 64-bit lanes: its slot, the float fields as
-        # floats, the others as ints, and what is known of each field (the line is put in
-        # afterwards).
+        # What a light's text depends on, as 64-bit lanes: its list and slot, the float
+        # fields as floats, the others as ints, and what is known of each field (the line is
+        # put in afterwards).
         nf, ni, ns = len(_FLOAT_INDEX), len(_INT_COLS), cols.S.shape[1]
         lanes = np.zeros((n, 1 + nf + ni + -(-ns // 8)), np.uint64)
-        lanes[:, 0] = cols.slots
+        lanes[:, 0] = cols.slots + (_LIST_ORDER[cols.list_name] << 32)  # a list and a slot in it
         lanes[:, 1 : 1 + nf] = cols.F.view(np.uint64)[:, _FLOAT_INDEX]
         lanes[:, 1 + nf : 1 + nf + ni] = cols.I.view(np.uint64)[:, _INT_COLS]
         lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
