@@ -438,6 +438,12 @@ class LightColumns:
         column = self.F[:, j] if _KINDS[j] == "f32" else self.I[:, j].astype(np.float64)
         return np.where(self.S[:, j] != NONE, column, np.nan)
 
+    def words(self) -> np.ndarray | None:
+        """(n, light words) the dwords each row was read from, when every field of every
+        row is those words read exactly (the records' direct lane): then a row's list, slot
+        and words are all it is. None otherwise."""
+        return self.__dict__.get("_words")
+
     def lines(self) -> np.ndarray:
         """The first line of each row's dump (worked out once: the columns do not change)."""
         got = self.__dict__.get("_lines")
@@ -468,6 +474,11 @@ class _LightRows(LightColumns):
     def lines(self) -> np.ndarray:
         whole, lo, hi = self.within
         return whole.lines()[lo:hi]
+
+    def words(self) -> np.ndarray | None:
+        whole, lo, hi = self.within
+        words = whole.words()
+        return None if words is None else words[lo:hi]
 
     slots = property(lambda self: self._part("slots"))
     F = property(lambda self: self._part("F"))
@@ -909,6 +920,7 @@ def _decode(
             cols = LightColumns(list_name, slot_of, F, I, S, L)
             if direct is not None:  # every field of a light is on its record's line
                 cols._lines = L[:, 0]
+                cols._words = raw
             bounds = np.searchsorted(frame_of, np.arange(n + 1))
         else:
             cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])

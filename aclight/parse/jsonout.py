@@ -27,6 +27,9 @@ _DUMPS = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=F
 _LIST_ORDER = {"static": 0, "dynamic": 1}
 _PACK9 = struct.Struct("<9d").pack
 _FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
+_OF_WORDS = 1 << 40
+"""Marks the first lane of a light keyed by its words, so it never meets one keyed by its
+fields."""
 _WRITE_BATCH = 128
 """Hits whose text is made in one pass before it is written: enough to spread numpy's
 per-call cost (the parser's batch, ``image.MAX_BATCH``), few enough that the text held at
@@ -182,15 +185,23 @@ class JsonWriter:
         the same text but for its line), made where it is new, and the distinct light of each
         row."""
         n = len(cols)
-        # What a light's text depends on, as 64-bit lanes: its list and slot, the float
-        # fields as floats, the others as ints, and what is known of each field (the line is
-        # put in afterwards).
-        nf, ni, ns = len(_FLOAT_INDEX), len(_INT_COLS), cols.S.shape[1]
-        lanes = np.zeros((n, 1 + nf + ni + -(-ns // 8)), np.uint64)
-        lanes[:, 0] = cols.slots + (_LIST_ORDER[cols.list_name] << 32)  # a list and a slot in it
-        lanes[:, 1 : 1 + nf] = cols.F.view(np.uint64)[:, _FLOAT_INDEX]
-        lanes[:, 1 + nf : 1 + nf + ni] = cols.I.view(np.uint64)[:, _INT_COLS]
-        lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
+        list_slot = cols.slots + (_LIST_ORDER[cols.list_name] << 32)
+        words = cols.words()
+        if words is not None:
+            # read straight from their words: a light's list, slot and words are all it is
+            lanes = np.zeros((n, 1 + -(-words.shape[1] // 2)), np.uint64)
+            lanes[:, 0] = list_slot | _OF_WORDS
+            lanes[:, 1:].view(np.uint32)[:, : words.shape[1]] = words
+        else:
+            # What a light's text depends on, as 64-bit lanes: its list and slot, the float
+            # fields as floats, the others as ints, and what is known of each field (the
+            # line is put in afterwards).
+            nf, ni, ns = len(_FLOAT_INDEX), len(_INT_COLS), cols.S.shape[1]
+            lanes = np.zeros((n, 1 + nf + ni + -(-ns // 8)), np.uint64)
+            lanes[:, 0] = list_slot
+            lanes[:, 1 : 1 + nf] = cols.F.view(np.uint64)[:, _FLOAT_INDEX]
+            lanes[:, 1 + nf : 1 + nf + ni] = cols.I.view(np.uint64)[:, _INT_COLS]
+            lanes.view(np.uint8)[:, 8 * (1 + nf + ni) : 8 * (1 + nf + ni) + ns] = cols.S
         first, inverse = group_rows(lanes)  # two distinct lights never share a text
         keys = [lanes[f].tobytes() for f in first.tolist()]
         missing = [k for k, b in enumerate(keys) if b not in self._ids]
