@@ -7,7 +7,7 @@ import codecs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aclight.parse.text import Decoder
+from aclight.parse.text import RAW_PAD, Decoder
 
 # bytes a log may hold: text, line ends, and the bytes a UTF-8 decoder trips on (a lead
 # byte with no continuation, a stray continuation, cp1252's holes) next to a newline
@@ -45,10 +45,12 @@ def test_whole_lines_read_as_an_incremental_decoder_reads_them(encoding, body, c
     got = []
     for piece in pieces:
         text = decoder.feed(piece)
-        if decoder.raw is not None:  # the bytes of exactly that text
-            assert decoder.raw.decode(encoding, "replace") == text
+        if decoder.raw is not None:  # the bytes of exactly that text, then zeros
+            raw = bytes(decoder.raw)
+            assert raw[-RAW_PAD:] == bytes(RAW_PAD)
+            assert raw[:-RAW_PAD].decode(encoding, "replace") == text
             if text.isascii():
-                assert decoder.raw == text.encode("ascii")
+                assert raw[:-RAW_PAD] == text.encode("ascii")
         got.append(text)
     assert decoder.encoding == encoding
     before_end = decoder.partial

@@ -331,19 +331,26 @@ class BulkReader:
         self._ints: dict[str, int | None] = {}
         self._held: list[tuple] = []
 
-    def begin(self, text: str, raw: bytes | None = None) -> None:
-        """A new chunk (`raw` its bytes, when at hand): the blocks held from the last one
-        must have been flushed."""
+    def begin(self, text: str, raw: memoryview | None = None) -> None:
+        """A new chunk: the blocks held from the last one must have been flushed. `raw`,
+        when at hand, holds its bytes and then zeros (``Decoder.raw``)."""
         self._text, self._ascii = text, text.isascii()
         self._buf = self._newlines = None
-        self._given = raw if self._ascii and raw is not None and len(raw) == len(text) else None
+        fits = raw is not None and len(raw) >= len(text) + _PAD
+        self._given = raw if self._ascii and fits else None
 
     def _prepare(self) -> None:
-        raw = self._raw = self._given if self._given is not None else self._text.encode("ascii")
+        size = len(self._text) + _PAD
+        if self._given is not None:  # the chunk's bytes with zeros after them: read in place
+            self._raw = self._given[: len(self._text)]
+            self._buf = np.frombuffer(self._given, np.uint8, size)
+            self._newlines = np.flatnonzero(self._buf == 10)
+            self._words = np.ndarray((size - 7,), "<u8", self._buf, 0, (1,))
+            return
+        raw = self._raw = self._text.encode("ascii")
         # The bytes go into one buffer kept from chunk to chunk (a fresh one a chunk costs
         # its page faults), with zeros past the end: a key read past a short last line
         # meets bytes no key has.
-        size = len(raw) + _PAD
         if self._pool is None or len(self._pool) < size:
             self._pool = np.zeros(max(size, 2 * len(self._pool) if self._pool is not None else size), np.uint8)
         pool = self._pool
@@ -567,7 +574,7 @@ class BulkReader:
             if parsed is not None and len(parsed) == len(a):
                 return parsed
         raw = self._raw  # find the texts at fault, one by one
-        return np.array([_grammar_float(raw[x:y]) for x, y in zip(a.tolist(), b.tolist())], np.float64)
+        return np.array([_grammar_float(bytes(raw[x:y])) for x, y in zip(a.tolist(), b.tolist())], np.float64)
 
     def _ints_of(self, plan: _Plan, begin: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The int values of blocks (their texts' spans, a column per int row) as floats,

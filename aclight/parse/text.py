@@ -41,6 +41,8 @@ SNIFF_BYTES = 4096
 """How much of a file the encoding is chosen from, unless the input goes quiet first."""
 
 
+RAW_PAD = 512
+"""Zero bytes after ``Decoder.raw``: a reader of bytes may look that far past a line end."""
 _LINE_SAFE = ("utf-8", "cp1252")
 """Encodings in which byte 0x0A is a newline and never part of another character, even in
 a malformed sequence: their bytes can be cut at line ends and each piece decoded alone."""
@@ -53,8 +55,10 @@ class Decoder:
 
     In an encoding of `_LINE_SAFE` the bytes are cut at their last newline and only whole
     lines are decoded, in one call; ``raw`` then holds the bytes of the text last returned
-    (the same characters when that text is ASCII), so a reader of bytes need not encode
-    the text again."""
+    (the same characters when that text is ASCII) and RAW_PAD zero bytes after them, so a
+    reader of bytes need not encode the text again. They lie in a buffer kept from feed
+    to feed (a fresh one each time costs its page faults): ``raw`` holds until the next
+    feed."""
 
     def __init__(self) -> None:
         self.encoding: str | None = None
@@ -63,7 +67,8 @@ class Decoder:
         self._tail = ""
         self._held = b""  # a line-safe encoding's bytes after the last newline
         self._ended = False  # the last feed was the final one
-        self.raw: bytes | None = None
+        self._pool = bytearray()
+        self.raw: memoryview | None = None
 
     def feed(self, data: bytes, final: bool = False) -> str:
         """Text of every complete line so far (each ending in "\\n")."""
@@ -94,10 +99,16 @@ class Decoder:
         if not cut:
             self._held += data
             return ""
-        whole = self._held + memoryview(data)[:cut] if self._held or cut < len(data) else data
+        held, n = len(self._held), len(self._held) + cut
+        if len(self._pool) < n + RAW_PAD:
+            self._pool = bytearray(max(n + RAW_PAD, 2 * len(self._pool)))
+        pool = self._pool
+        pool[:held] = self._held
+        pool[held:n] = memoryview(data)[:cut]
+        pool[n : n + RAW_PAD] = bytes(RAW_PAD)
         self._held = data[cut:]
-        self.raw = whole
-        return whole.decode(self.encoding, "replace")
+        self.raw = memoryview(pool)[: n + RAW_PAD]
+        return str(self.raw[:n], self.encoding, "replace")
 
     def settle(self) -> str:
         """The input has gone quiet before SNIFF_BYTES arrived (a live log between two
