@@ -788,6 +788,9 @@ def _decode_geometry(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray):
     return out[0], out[1]
 
 
+_BLANK8 = np.uint64(0x2020202020202020)
+
+
 def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, ends: np.ndarray | None = None):
     """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `)
     from offset `at` of ASCII `source` decoded in one step: (lines, the lines that are not
@@ -807,7 +810,8 @@ def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, en
     starts[1:] = ends[:-1] + 1
     is_mem = text[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
     other = np.flatnonzero(~is_mem).tolist()
-    other_texts = [source[at + starts[o] : at + ends[o]] for o in other]
+    other_at = (starts[other] + at).tolist(), (ends[other] + at).tolist()
+    other_texts = [source[a:z] for a, z in zip(*other_at)]
     s = starts[is_mem]
     e = ends[is_mem]
     cr = text[e - 1] == 13  # a CR before the LF
@@ -828,9 +832,10 @@ def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, en
     # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
     # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
     # other byte, shows in the length or raises).
-    text[(s[:, None] + np.arange(9)).ravel()] = 32
-    for o in other:
-        text[starts[o] : ends[o]] = 32
+    np.ndarray((len(text) - 7,), "<u8", text, 0, (1,))[s] = _BLANK8  # "ACL1 mem", 8 bytes a line
+    if other:
+        a, z = starts[other], ends[other]
+        text[np.repeat(a - (np.cumsum(z - a) - (z - a)), z - a) + np.arange(int((z - a).sum()))] = 32
     try:
         decoded = bytes.fromhex(str(memoryview(text), "ascii"))
     except ValueError:
