@@ -83,14 +83,22 @@ class JsonWriter:
         self.start(encoding)
         for at in range(0, len(frames), _WRITE_BATCH):  # the text of a few hits at a time
             part = frames[at : at + _WRITE_BATCH]
-            for frame, (lights, count) in zip(part, self._batch_lights(part)):
-                text = self._frame_text(frame, lights)
-                if self.frame is not None and self.frame < 0:
-                    # counted from the end: only the last -frame frames are kept until the end
-                    self._last.append((text, count))
+            lights = self._batch_lights(part)
+            if self.frame is not None and self.frame < 0:
+                # counted from the end: only the last -frame frames are kept until the end
+                for frame, (pieces, count) in zip(part, lights):
+                    self._last.append(("".join(self._frame_pieces(frame, pieces, [])), count))
                     del self._last[: max(0, len(self._last) + self.frame)]
-                    continue
-                self._write_frame(text, count)
+                continue
+            # the pieces of every frame of the part in one list, joined once, written once
+            out: list[str] = []
+            for frame, (pieces, count) in zip(part, lights):
+                if self.frames_written:
+                    out.append(",")
+                self._frame_pieces(frame, pieces, out)
+                self.frames_written += 1
+                self.lights_written += count
+            self.out.write("".join(out))
 
     def _write_frame(self, text: str, lights: int) -> None:
         if self.frames_written:
@@ -107,14 +115,18 @@ class JsonWriter:
         self.out.write(f'],"lines":{lines},"diagnostics":[{parts}]}}')
 
     # -- one frame -------------------------------------------------------------------------
-    def _frame_text(self, frame: FrameData, lights: str) -> str:
-        """The frame's JSON around the JSON of its lights (joined by commas)."""
-        cells = ",".join(c.model_dump_json() for c in frame.cells) if frame.cells else ""
-        slots = ",".join(s.model_dump_json() for s in frame.hardware_slots) if frame.hardware_slots else ""
-        return (
-            f"{self._header(frame)},\"lights\":[{lights}],\"cells\":[{cells}],"
-            f"\"hardware_slots\":[{slots}]}}"
-        )
+    def _frame_pieces(self, frame: FrameData, lights: list[str], out: list[str]) -> list[str]:
+        """The frame's JSON around the pieces of its lights' JSON, added to `out`."""
+        out.append(self._header(frame))
+        out.append(',"lights":[')
+        out += lights
+        if frame.cells or frame.hardware_slots:
+            cells = ",".join(c.model_dump_json() for c in frame.cells)
+            slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
+            out.append(f'],"cells":[{cells}],"hardware_slots":[{slots}]}}')
+        else:
+            out.append('],"cells":[],"hardware_slots":[]}')
+        return out
 
     def _header(self, frame: FrameData) -> str:
         """The frame's fields before its lights as JSON, without the closing brace. Hits
@@ -145,9 +157,9 @@ class JsonWriter:
             rest = self._headers[key] = text[len(lead):]
         return f'{{"index":{frame.index},"line":{frame.line},{rest}'
 
-    def _batch_lights(self, frames: list[FrameData]) -> list[tuple[str, int]]:
-        """The JSON of every light of each frame, joined, in the models' order, and how many
-        lights: the plain lights of a whole batch formatted in one pass per list, lights
+    def _batch_lights(self, frames: list[FrameData]) -> list[tuple[list[str], int]]:
+        """The JSON of every light of each frame, as pieces to be joined, in the models'
+        order, and how many lights: the plain lights of a whole batch formatted in one pass per list, lights
         with a problem by pydantic. Each list's columns hold a frame's lights by slot, so
         a frame with no light of a problem needs no sort: static, then dynamic."""
         by_list: dict[str, list[tuple[int, LightColumns]]] = {}
@@ -159,12 +171,14 @@ class JsonWriter:
         counts = [0] * len(frames)
         for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
             parts = by_list[list_name]
-            texts: list[str] = []
+            runs: list[list[str]] = []
             for cols, taken in LightColumns.spans([c for _, c in parts]):
-                texts += self._runs_json(cols, [len(c) for _, c in parts[len(texts) : len(texts) + taken]])
-            for (k, cols), text in zip(parts, texts):
-                if text:
-                    per_frame[k].append(text)
+                runs += self._runs_json(cols, [len(c) for _, c in parts[len(runs) : len(runs) + taken]])
+            for (k, cols), pieces in zip(parts, runs):
+                if pieces:
+                    if per_frame[k]:
+                        per_frame[k].append(",")
+                    per_frame[k] += pieces
                     counts[k] += len(cols)
         out = []
         for k, frame in enumerate(frames):
@@ -175,9 +189,9 @@ class JsonWriter:
                     order = _LIST_ORDER[cols.list_name]
                     items.extend(zip([order] * len(cols), cols.slots.tolist(), self._light_texts(cols)))
                 items.sort(key=lambda t: (t[0], t[1]))
-                out.append((",".join(t[2] for t in items), len(items)))
+                out.append(([",".join(t[2] for t in items)], len(items)))
             else:
-                out.append((",".join(per_frame[k]), counts[k]))
+                out.append((per_frame[k], counts[k]))
         return out
 
     def _distinct(self, cols: LightColumns) -> tuple[list[int], np.ndarray]:
@@ -225,18 +239,21 @@ class JsonWriter:
         texts = [self._texts[i] for i in ids]
         return [f"{texts[i][0]}{line}{texts[i][1]}" for i, line in zip(inverse.tolist(), cols.lines().tolist())]
 
-    def _runs_json(self, cols: LightColumns, sizes: list[int]) -> list[str]:
+    def _runs_json(self, cols: LightColumns, sizes: list[int]) -> list[list[str]]:
         """The JSON of the lights of each run of `sizes` rows of `cols` (a frame's lights
-        of one list), joined. A capture repeats a frame's lights hit after hit: each
+        of one list), as pieces to be joined. A capture repeats a frame's lights hit after hit: each
         sequence of distinct lights is made into one format once, then given its lines."""
         if not len(cols):
-            return [""] * len(sizes)
+            return [[] for _ in sizes]
         ids, inverse = self._distinct(cols)
         key = np.asarray(ids, np.int64)[inverse].tobytes()
         lines = cols.lines().tolist()
         out = []
         at = 0
         for n in sizes:
+            if not n:
+                out.append([])
+                continue
             run = key[8 * at : 8 * (at + n)]
             form = self._forms.get(run)
             if form is None:
@@ -244,9 +261,9 @@ class JsonWriter:
                     self._forms, self._form_chars = {}, 0
                 form = self._forms[run] = _form([self._texts[ids[i]] for i in inverse[at : at + n].tolist()])
                 self._form_chars += sum(map(len, form[::2]))
-            text = form.copy()
-            text[1::2] = map(str, lines[at : at + n])
-            out.append("".join(text))
+            pieces = form.copy()
+            pieces[1::2] = map(str, lines[at : at + n])
+            out.append(pieces)
             at += n
         return out
 
