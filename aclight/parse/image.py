@@ -404,29 +404,6 @@ class LightColumns:
     def rows(self, lo: int, hi: int) -> LightColumns:
         return _LightRows(self, lo, hi)
 
-    @staticmethod
-    def spans(parts: list[LightColumns]) -> list[tuple[LightColumns, int]]:
-        """The same rows in fewer sets, each with how many of `parts` it holds: consecutive
-        rows of the same columns (the frames of one batch) taken as one slice, not copied."""
-        if len(parts) == 1:
-            return [(parts[0], 1)]
-        spans: list[list] = []  # [parts, columns, first row, past the last] or [1, part]
-        for p in parts:
-            w = p.within
-            if w is not None and spans and len(spans[-1]) == 4 and spans[-1][1] is w[0] and spans[-1][3] == w[1]:
-                spans[-1][3] = w[2]
-                spans[-1][0] += 1
-            else:
-                spans.append([1, *w] if w is not None else [1, p])
-        out = []
-        for span in spans:
-            if len(span) == 2:
-                out.append((span[1], 1))
-            else:
-                taken, whole, lo, hi = span
-                out.append((whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi), taken))
-        return out
-
     def take(self, rows: np.ndarray) -> LightColumns:
         return LightColumns(
             self.list_name, self.slots[rows], self.F[rows], self.I[rows], self.S[rows], self.L[rows]
@@ -487,21 +464,56 @@ class _LightRows(LightColumns):
     L = property(lambda self: self._part("L"))
 
 
-@dataclass
 class WorldState:
-    ambient_color: tuple[float, float, float] | None
-    sunlight_color: tuple[float, float, float] | None
-    sunlight: tuple[float, float, float] | None
-    sunlight_valid: bool | None
-    num_static_lights: int | None
-    num_dynamic_lights: int | None
-    columns: list[LightColumns]
-    fallback: list[Light]
-    """Lights with a problem, decoded field by field (their problems already reported)."""
+    """What a frame's dumps tell of world_lights: the header's fields, and its plain lights
+    as rows of its batch's columns, one run a list (sliced only when asked for)."""
+
+    __slots__ = (
+        "ambient_color", "sunlight_color", "sunlight", "sunlight_valid", "num_static_lights",
+        "num_dynamic_lights", "fallback", "_lists", "_at", "_columns",
+    )
+
+    def __init__(
+        self,
+        ambient_color: tuple[float, float, float] | None,
+        sunlight_color: tuple[float, float, float] | None,
+        sunlight: tuple[float, float, float] | None,
+        sunlight_valid: bool | None,
+        num_static_lights: int | None,
+        num_dynamic_lights: int | None,
+        fallback: list[Light],
+        lists: tuple[tuple[LightColumns, list[int]], ...] = (),
+        at: int = 0,
+    ) -> None:
+        self.ambient_color = ambient_color
+        self.sunlight_color = sunlight_color
+        self.sunlight = sunlight
+        self.sunlight_valid = sunlight_valid
+        self.num_static_lights = num_static_lights
+        self.num_dynamic_lights = num_dynamic_lights
+        self.fallback = fallback
+        """Lights with a problem, decoded field by field (their problems already reported)."""
+        self._lists = lists  # (columns, the first row of each frame of the batch, and past the last)
+        self._at = at  # this frame's place in its batch
+        self._columns: list[LightColumns] | None = None
+
+    def runs(self) -> list[tuple[LightColumns, int, int]]:
+        """(the batch's columns, first row, past the last) of the lights of each list that
+        has any here: static, then dynamic."""
+        b = self._at
+        return [(cols, bounds[b], bounds[b + 1]) for cols, bounds in self._lists if bounds[b + 1] > bounds[b]]
+
+    @property
+    def columns(self) -> list[LightColumns]:
+        """The plain lights of each list that has any here, as columns: static, then dynamic."""
+        if self._columns is None:
+            self._columns = [cols.rows(lo, hi) for cols, lo, hi in self.runs()]
+        return self._columns
 
     @property
     def light_count(self) -> int:
-        return sum(len(c) for c in self.columns) + len(self.fallback)
+        b = self._at
+        return sum(bounds[b + 1] - bounds[b] for _, bounds in self._lists) + len(self.fallback)
 
 
 _KINDS = [kind for _, _, kind in _LIGHT_FIELDS + _D3D_FIELDS]
@@ -829,7 +841,7 @@ def _decode(
         reader.flush("", None)
         headers.append(head[:3] + (None if head[3] is None else bool(head[3]),) + head[3 + 1 :])
 
-    per_frame: list[dict[str, LightColumns]] = [{} for _ in images]
+    lists: list[tuple[LightColumns, list[int]]] = []  # static, then dynamic: the order of _LISTS
     fallback: list[list[Light]] = [[] for _ in images]
     batch_columns: dict[str, LightColumns] = {}
     decoded_slots: list[tuple[list[int], dict[int, np.ndarray]]] = []  # per list
@@ -856,6 +868,8 @@ def _decode(
 
         sizes = []  # slots 0..size-1 of a frame whose count is known
         dumped = {}  # the slots dumped of a frame whose count is not
+        if direct is not None:  # every count is known and in range (checked above)
+            sizes, counts = head_ints[:, 1 + k].tolist(), ()
         for b, count in enumerate(counts):
             if count is None:
                 dumped[b] = dumped_slots(b)
@@ -926,11 +940,7 @@ def _decode(
             cols = LightColumns(list_name, slot_of[plain], F[plain], I[plain], S[plain], L[plain])
             bounds = np.searchsorted(frame_of[plain], np.arange(n + 1))
         batch_columns[list_name] = cols
-        bounds = bounds.tolist()
-        for b in range(n):
-            lo, hi = bounds[b], bounds[b + 1]
-            if hi > lo:
-                per_frame[b][list_name] = cols.rows(lo, hi)
+        lists.append((cols, bounds.tolist()))
         for row in np.flatnonzero(~plain).tolist():
             b, slot = int(frame_of[row]), int(slot_of[row])
             ref = LightRef.model_construct(list=list_name, index=slot)
@@ -944,26 +954,13 @@ def _decode(
             else:
                 reader = _Reader(images[b], report, row_values(b))
                 fallback[b].append(light_model(_light_record(reader, list_name, slot, first, ref)))
-    out = []
     for b, img in enumerate(images):
         if img.nonfinite:
             _report_nonfinite(img, slots_of(b), report)
         if img.bad_words:
             _report_overridden(img, slots_of(b), report)
-        head = headers[b]
-        out.append(
-            WorldState(
-                ambient_color=head[0],
-                sunlight_color=head[1],
-                sunlight=head[2],
-                sunlight_valid=head[3],
-                num_static_lights=head[4],
-                num_dynamic_lights=head[5],
-                columns=list(per_frame[b].values()),  # static, then dynamic: the order of _LISTS
-                fallback=fallback[b],
-            )
-        )
-    return out, batch_columns
+    lists_ = tuple(lists)
+    return [WorldState(*head, fallback[b], lists_, b) for b, head in enumerate(headers)], batch_columns
 
 
 _WORLD_SCALARS = layouts.scalar_at("LightParms")

@@ -162,24 +162,29 @@ class JsonWriter:
         order, and how many lights: the plain lights of a whole batch formatted in one pass per list, lights
         with a problem by pydantic. Each list's columns hold a frame's lights by slot, so
         a frame with no light of a problem needs no sort: static, then dynamic."""
-        by_list: dict[str, list[tuple[int, LightColumns]]] = {}
+        by_list: dict[str, list[tuple[int, LightColumns, int, int]]] = {}
         for k, frame in enumerate(frames):
             if frame.world is not None:
-                for cols in frame.world.columns:
-                    by_list.setdefault(cols.list_name, []).append((k, cols))
+                for whole, lo, hi in frame.world.runs():
+                    by_list.setdefault(whole.list_name, []).append((k, whole, lo, hi))
         per_frame: list[list[str]] = [[] for _ in frames]
         counts = [0] * len(frames)
         for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
             parts = by_list[list_name]
-            runs: list[list[str]] = []
-            for cols, taken in LightColumns.spans([c for _, c in parts]):
-                runs += self._runs_json(cols, [len(c) for _, c in parts[len(runs) : len(runs) + taken]])
-            for (k, cols), pieces in zip(parts, runs):
-                if pieces:
+            spans: list[list] = []  # [columns, first row, past the last, first part, past the last]
+            for i, (_, whole, lo, hi) in enumerate(parts):  # frames of a batch lie row after row
+                if spans and spans[-1][0] is whole and spans[-1][2] == lo:
+                    spans[-1][2], spans[-1][4] = hi, i + 1
+                else:
+                    spans.append([whole, lo, hi, i, i + 1])
+            for whole, lo, hi, first, last in spans:
+                cols = whole if lo == 0 and hi == len(whole) else whole.rows(lo, hi)
+                mine = parts[first:last]
+                for (k, _, a, z), pieces in zip(mine, self._runs_json(cols, [z - a for _, _, a, z in mine])):
                     if per_frame[k]:
                         per_frame[k].append(",")
                     per_frame[k] += pieces
-                    counts[k] += len(cols)
+                    counts[k] += z - a
         out = []
         for k, frame in enumerate(frames):
             fallback = frame.world.fallback if frame.world is not None else None
