@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .. import layouts
 from .text import cut, excerpt
@@ -902,7 +903,9 @@ def _decode(
             at = direct.start[frame_of, where]
             if (at == direct.missing).any():
                 return None
-            raw = direct.words[at[:, None] + _ALL_WORDS]
+            # each light's record as a row of the words (a slice each), then its fields
+            words, step = direct.words, direct.words.strides[0]
+            raw = as_strided(words, (len(words) - _LIGHT_WORDS + 1, _LIGHT_WORDS), (step, step))[at][:, _ALL_WORDS]
             S = np.full(raw.shape, EXACT, np.uint8)
             with np.errstate(invalid="ignore"):  # an int field's bits may read as a NaN
                 F = raw.view(np.float32).astype(np.float64)

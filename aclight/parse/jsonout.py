@@ -120,7 +120,7 @@ class JsonWriter:
         out.append(self._header(frame))
         out.append(',"lights":[')
         out += lights
-        if frame.cells or frame.hardware_slots:
+        if frame.cell_data or frame.hardware_slots:  # (each cell's model is built once)
             cells = ",".join(c.model_dump_json() for c in frame.cells)
             slots = ",".join(s.model_dump_json() for s in frame.hardware_slots)
             out.append(f'],"cells":[{cells}],"hardware_slots":[{slots}]}}')
