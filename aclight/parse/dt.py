@@ -22,7 +22,7 @@ from numpy.lib.stride_tricks import as_strided
 from .. import layouts
 from ..schemas import Diagnostic
 from .image import WORDS, MemoryImage, group_rows
-from .text import excerpt
+from .text import RAW_PAD, excerpt
 from .values import FLT_MAX, INT_RANGES, fits, parse_float, parse_int
 
 # The value is everything after ": " up to its last non-space: `.*\S` takes it in one pass
@@ -36,7 +36,8 @@ MAX_SHAPES = 16
 """Block shapes remembered for the bulk path (a capture has two or three)."""
 MAX_KEY = 240
 """The longest fixed text of a line a shape may have (cdb's are under 80 characters)."""
-_PAD = MAX_KEY + 16
+_PAD = RAW_PAD
+assert _PAD >= MAX_KEY + 16  # a key read past a short last line meets zeros
 
 # Bytes a float value may hold in the bulk path. Within them float() accepts exactly
 # FLOAT_GRAMMAR (no spaces, underscores, NaN words or other scripts' digits), so the bulk

@@ -10,6 +10,7 @@ addresses, a repeated dump rewrites the same words: one dump, not two.
 
 from __future__ import annotations
 
+import binascii
 import re
 from collections.abc import Callable
 from functools import lru_cache
@@ -24,7 +25,7 @@ from ..schemas import Cell, Diagnostic, Frame, HardwareSlot, LightRef, Placement
 from . import expr
 from .dt import BulkReader, DtDump
 from .image import MAX_BATCH, MemoryImage, RecordRun, WorldState, decode_batch
-from .text import cut, excerpt
+from .text import RAW_PAD, cut, excerpt
 from .values import f32_from_bits, fits_f32, parse_address, parse_float
 
 MAX_LINE_CHARS = 64 * 1024
@@ -447,11 +448,10 @@ class CaptureParser:
         bulk = self._bulk
         bulk.flush()  # dt blocks read before these records are written before them
         if bulk._buf is not None and bulk._ascii:  # the chunk's bytes are at hand
-            _, newlines = _line_bounds(bulk._newlines, start, count)
-            decoded = _decode_mem_records(text, start, bulk._buf[start:end].copy(), newlines - start)
+            decoded = _decode_mem_records(text, bulk._buf, *_line_bounds(bulk._newlines, start, count))
         else:
             block = text[start:end]
-            decoded = _decode_mem_records(block, 0) if block.isascii() else None
+            decoded = _decode_mem_records(block) if block.isascii() else None
         if decoded is None:
             texts = text[start:end].split("\n")
             texts.pop()
@@ -788,67 +788,66 @@ def _decode_geometry(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray):
     return out[0], out[1]
 
 
-_BLANK8 = np.uint64(0x2020202020202020)
+_MAX_DWORDS = 64
+"""The most dwords a record's line may hold (the scripts print at most 0x37)."""
+RECORD_PAD = 9 * (_MAX_DWORDS + 1) + 8
+"""Bytes the records' reader may read past the start of a run's last line."""
+assert RECORD_PAD <= RAW_PAD  # the chunk's buffers hold that many after its bytes
+_TOKEN = np.arange(_MAX_DWORDS + 1)
 
 
-def _decode_mem_records(source: str, at: int, text: np.ndarray | None = None, ends: np.ndarray | None = None):
-    """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `)
-    from offset `at` of ASCII `source` decoded in one step: (lines, the lines that are not
-    mem records and their texts, addresses, dword counts, dwords of the mem records); None
-    when any mem record is not well formed, leaving the run to the record-by-record path
-    that names the fault. `text` is a copy of the run's bytes (it is written over) and
-    `ends` its newlines, when the caller has them; else the run is all of `source`.
+def _decode_mem_records(
+    source: str, buf: np.ndarray | None = None, starts: np.ndarray | None = None, ends: np.ndarray | None = None
+):
+    """A run of records (each line starting `ACL1 mem `, `ACL1 begin ` or `ACL1 end `) of
+    ASCII `source` decoded in one step: (lines, the lines that are not mem records and
+    their texts, addresses, dword counts, dwords of the mem records); None when any mem
+    record is not well formed, leaving the run to the record-by-record path that names the
+    fault. `buf` holds `source`'s bytes and at least RECORD_PAD bytes after the run, and
+    `starts` and `ends` are the starts and newlines of the run's lines in it, when the
+    caller has them; else the run is all of `source`.
 
     Well formed: `ACL1 mem `, then the address and each dword as eight hex digits, one
     space before each, and nothing else before the line end (CRLF or LF).
     """
-    if text is None:
-        text = np.frombuffer(bytearray(source.encode("ascii")), np.uint8)
-        ends = np.flatnonzero(text == 10)
-    starts = np.empty_like(ends)
-    starts[0] = 0
-    starts[1:] = ends[:-1] + 1
-    is_mem = text[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
+    if buf is None:
+        raw = source.encode("ascii")
+        buf = np.zeros(len(raw) + RECORD_PAD, np.uint8)
+        buf[: len(raw)] = np.frombuffer(raw, np.uint8)
+        ends = np.flatnonzero(buf[: len(raw)] == 10)
+        starts = np.empty_like(ends)
+        starts[0] = 0
+        starts[1:] = ends[:-1] + 1
+    is_mem = buf[starts + 5] == ord("m")  # the run's pattern saw "ACL1 mem|begin|end "
     other = np.flatnonzero(~is_mem).tolist()
-    other_at = (starts[other] + at).tolist(), (ends[other] + at).tolist()
-    other_texts = [source[a:z] for a, z in zip(*other_at)]
+    other_texts = [source[a:z] for a, z in zip(starts[other].tolist(), ends[other].tolist())]
     s = starts[is_mem]
     e = ends[is_mem]
-    cr = text[e - 1] == 13  # a CR before the LF
+    cr = buf[e - 1] == 13  # a CR before the LF
     tail = e - cr - s - 17  # after "ACL1 mem " and the address
     counts = tail // 9
-    if not len(s) or not ((tail % 9 == 0) & (counts >= 1) & (counts <= 64)).all():
+    if not len(s) or not ((tail % 9 == 0) & (counts >= 1) & (counts <= _MAX_DWORDS)).all():
         return None
-    tokens = counts + 1  # the address, then the dwords
-    first = np.cumsum(tokens) - tokens
-    n_tokens = int(tokens.sum())
-    # the blank before each token: the records of one length (a script prints a few) as
-    # rows of bytes 9 apart, from the blank before the address
-    for c in set(counts.tolist()):
-        blanks = s[counts == c] + 8
-        row = as_strided(text, (len(text) - 9 * c, c + 1), (1, 9))
-        if not (row[blanks] == 32).all():
-            return None
-    # The prefixes, and the other records, become blanks, which bytes.fromhex skips: what
-    # is left must be exactly eight hex digits a token (a digit lost to a blank, or any
-    # other byte, shows in the length or raises).
-    np.ndarray((len(text) - 7,), "<u8", text, 0, (1,))[s] = _BLANK8  # "ACL1 mem", 8 bytes a line
-    if other:
-        a, z = starts[other], ends[other]
-        text[np.repeat(a - (np.cumsum(z - a) - (z - a)), z - a) + np.arange(int((z - a).sum()))] = 32
-    try:
-        decoded = bytes.fromhex(str(memoryview(text), "ascii"))
+    # Each line's tokens (the address, then its dwords) as a row, 9 bytes apart from 9 past
+    # the line's start, as wide as the longest line: a shorter line's row runs on into the
+    # lines after it, and those tokens are not its own (`mine`).
+    width = int(counts.max()) + 1
+    if int(s[-1]) + 9 * width + 8 > len(buf):
+        return None  # (not for a buffer with RECORD_PAD bytes after the run)
+    mine = _TOKEN[:width] <= counts[:, None]
+    blank = as_strided(buf, (len(buf) - 9 * width + 9, width), (1, 9))[s + 8]
+    if not ((blank == 32) | ~mine).all():
+        return None  # a token not after one blank
+    rows = np.ndarray((len(buf) - 9 * width + 2, width), "<u8", buf, 0, (1, 9))[s + 9]  # 8 digits a token
+    mine[:, 0] = False  # the dwords, without the address
+    try:  # anything but eight hex digits a token raises (the lengths were checked above)
+        addresses = np.frombuffer(binascii.unhexlify(rows[:, 0].tobytes()), ">u4").astype(np.int64)
+        words = np.frombuffer(binascii.unhexlify(rows[mine].tobytes()), ">u4").astype(np.uint32)
     except ValueError:
         return None
-    if len(decoded) != 4 * n_tokens:
-        return None
-    words = np.frombuffer(decoded, ">u4").astype(np.uint32)
-    if _crosses_a_slot(words[first].astype(np.int64), counts):
+    if _crosses_a_slot(addresses, counts):
         return None  # the record-by-record path says which
-    is_data = np.ones(len(words), bool)
-    is_data[first] = False
-    return (len(starts), other, other_texts, words[first].astype(np.int64), counts.astype(np.int64),
-            words[is_data])
+    return len(starts), other, other_texts, addresses, counts.astype(np.int64), words
 
 
 def _long_lines(text: str):

@@ -41,8 +41,9 @@ SNIFF_BYTES = 4096
 """How much of a file the encoding is chosen from, unless the input goes quiet first."""
 
 
-RAW_PAD = 512
-"""Zero bytes after ``Decoder.raw``: a reader of bytes may look that far past a line end."""
+RAW_PAD = 1024
+"""Zero bytes kept after a chunk's bytes (``Decoder.raw``, the bulk reader's buffer): a
+reader of bytes may look that far past the start of the chunk's last line."""
 _LINE_SAFE = ("utf-8", "cp1252")
 """Encodings in which byte 0x0A is a newline and never part of another character, even in
 a malformed sequence: their bytes can be cut at line ends and each piece decoded alone."""
