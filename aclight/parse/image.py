@@ -660,9 +660,10 @@ class _SlotRecords:
     read from its record where it lies, with no per-hit image of the slots."""
 
     words: np.ndarray
-    """The batch's dwords, then a slot of zeros that stands for a slot not dumped."""
+    """The batch's dwords."""
     start: np.ndarray
-    """(hits, static then dynamic slots): the first word of each slot's record in `words`."""
+    """(hits, static then dynamic slots): the first word of each slot's record in `words`,
+    or ``missing`` (past the end) for a slot not dumped."""
     line: np.ndarray
     """(hits, slots): the line of each slot's record, 0 for none."""
     header: _Records | None
@@ -670,7 +671,7 @@ class _SlotRecords:
 
     @property
     def missing(self) -> int:
-        return len(self.words) - _LIGHT_WORDS
+        return len(self.words)
 
     @staticmethod
     def of(images: list[MemoryImage]) -> _SlotRecords | None:
@@ -705,8 +706,8 @@ class _SlotRecords:
             if _FLOAT_WORD[first[k] + maybe - rec.offsets[k]].any():
                 return None
         n = len(images)
-        words = np.concatenate([rec.words, np.zeros(_LIGHT_WORDS, np.uint32)])
-        start = np.full(n * _SLOTS, len(rec.words), np.int64)
+        words = rec.words
+        start = np.full(n * _SLOTS, len(words), np.int64)
         key = rec.hit[is_slot] * _SLOTS + slot[is_slot]
         at = rec.offsets[is_slot]
         start[key] = at
