@@ -803,8 +803,8 @@ def capture(
 
     def following(log, alive, stop):
         ended: list[str] = []
-        capture = follow(log, WatchScreen(out), interval=interval, wait=session.ATTACH_WAIT, alive=alive, stop=stop,
-                         ended=ended)
+        wait = session.ATTACH_WAIT if seconds is None else min(seconds, session.ATTACH_WAIT)  # T bounds it all
+        capture = follow(log, WatchScreen(out), interval=interval, wait=wait, alive=alive, stop=stop, ended=ended)
         return capture, (ended[0] if ended else "")
 
     def cdb_said(line: str) -> None:

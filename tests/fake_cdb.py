@@ -11,6 +11,8 @@ what it writes to its standard output as cdb does. FAKE_CDB_MODE picks how it be
                (FAKE_CDB_STDIN); `qd` detaches and exits 0, `q` exits 0 too (killing the
                target, which the recorded commands let a test tell apart)
   hang         write the log, then ignore break-ins and standard input forever
+  stuck        never write the log (stuck loading symbols), ignoring break-ins; `qd` on
+               standard input still ends it
   attach-fail  print cdb's attach failure and exit 1 without a log
   errors       as interactive, with cdb's error lines in the output and the log
   die          write half the log, then exit 3
@@ -66,6 +68,12 @@ def main() -> int:
         say('    "The parameter is incorrect."')
         return 1
     log = argv[argv.index("-logo") + 1]
+    if mode == "stuck":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for line in sys.stdin:
+            if line.strip() == "qd":
+                return 0
+        return 0
     if mode == "hang":
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         replay(log, live=True)

@@ -131,6 +131,21 @@ def test_a_cdb_that_does_not_answer_is_ended_and_says_so(tmp_path, monkeypatch):
     assert "did not answer the break-in and was ended" in flat(result.stderr)
 
 
+def test_a_cdb_that_writes_no_log_is_given_up_on_at_seconds(tmp_path, monkeypatch):
+    # --seconds bounds the whole session: a cdb stuck before writing its log was waited
+    # for the full attach wait (30 s) whatever --seconds said
+    import aclight.capture as session
+
+    assert session.ATTACH_WAIT >= 30
+    cdb = stand_in(tmp_path, monkeypatch, "stuck")
+    started = time.monotonic()
+    result = capture(cdb, tmp_path / "s.log", "--seconds", "1")
+    assert time.monotonic() - started < 10
+    assert result.exit_code == EXIT_INPUT, result.output
+    said = flat(result.stderr)
+    assert "waited 1 s for it to appear" in said and "cdb did not start the capture" in said
+
+
 def test_a_cdb_that_cannot_attach_is_reported_in_its_own_words(tmp_path, monkeypatch):
     cdb = stand_in(tmp_path, monkeypatch, "attach-fail")
     result = capture(cdb, tmp_path / "s.log")
