@@ -227,7 +227,7 @@ def _light_facts(scene: SceneArrays, rows: np.ndarray, reach: np.ndarray, lo: np
     """For each cell of ``cells`` (boxes ``lo``, ``hi``, ``_cell_boxes``): how many lights of
     ``rows`` reach its box, how many lights of the pool its selection sphere holds (§5), and
     whether that selection differs from retail's lights whatever the count. Cells × lights
-    tests, axis by axis on (cells, lights) arrays, in chunks of cells."""
+    tests on (axes, cells, lights) arrays, in chunks of cells."""
     lights = scene.lights
     lp = lights.position[rows].T  # (3, L) the lights retail evaluates
     reach2 = reach * reach
@@ -238,30 +238,34 @@ def _light_facts(scene: SceneArrays, rows: np.ndarray, reach: np.ndarray, lo: np
     past_slots = lights.is_dynamic & (slot_rank >= MAX_LIGHTS)  # in no retail slot
     # a directional light (static, or in one of the 8 slots) lights every vertex in retail
     directional = (lights.type == LIGHT_DIRECTIONAL) & ~past_slots
+    any_past, any_directional = bool(past_slots.any()), bool(directional.any())
     centre = (lo + hi) / 2.0
     radius = np.sqrt(((hi - lo) ** 2).sum(axis=0)) / 2.0
     n = cells.size
     reaching = np.zeros(n, np.int64)
     selected = np.zeros(n, np.int64)
     misses = np.zeros(n, bool)
-    chunk = max(1, 1_000_000 // max(1, len(lights)))  # bounds the (cells × lights) temporaries
+    chunk = max(1, 1_000_000 // max(1, 3 * len(lights)))  # bounds the (3, cells, lights) temporaries
     with np.errstate(invalid="ignore"):
         for s in range(0, n, chunk):
             e = min(n, s + chunk)
-            box2 = np.zeros((e - s, rows.size))
-            ctr2 = np.zeros((e - s, len(lights)))
-            for k in range(3):
-                x = lp[k][None, :]
-                gap = np.maximum(lo[k, s:e, None] - x, 0.0)
-                gap += np.maximum(x - hi[k, s:e, None], 0.0)
-                box2 += gap * gap
-                off = pool[k][None, :] - centre[k, s:e, None]
-                ctr2 += off * off
+            # all three axes at once (a few calls, not a few a axis: a sample is a few cells)
+            # the way out of the box along each axis: at most one side is positive (lo <= hi)
+            gap = np.maximum(lo[:, s:e, None] - lp[:, None, :], lp[:, None, :] - hi[:, s:e, None])
+            np.maximum(gap, 0.0, out=gap)
+            gap *= gap
+            box2 = gap[0] + gap[1] + gap[2]
+            off = pool[:, None, :] - centre[:, s:e, None]
+            off *= off
+            ctr2 = off[0] + off[1] + off[2]
             reaching[s:e] = (box2 < reach2[None, :]).sum(axis=1)
             limit = pool_reach[None, :] + radius[s:e, None]
             inside = ctr2 < limit * limit
             selected[s:e] = inside.sum(axis=1)
-            misses[s:e] = (inside & past_slots[None, :]).any(axis=1) | (~inside & directional[None, :]).any(axis=1)
+            if any_past:
+                misses[s:e] |= (inside & past_slots[None, :]).any(axis=1)
+            if any_directional:
+                misses[s:e] |= (~inside & directional[None, :]).any(axis=1)
     return reaching, selected, misses
 
 
