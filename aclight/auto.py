@@ -28,6 +28,7 @@ Pure: no I/O, no printing. The choice and its reasons are data (``Choice``).
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -58,8 +59,10 @@ REDO_SHARE = 0.15
 (about 10% on the spread scene, 25% on the town, whose walls sit at many byte boundaries)."""
 
 SMALL_SCENE_PAIRS = 200_000
-"""Below this many light-vertex pairs, every method takes milliseconds and the dense
-``exact`` has the least overhead: choose it without computing any fact."""
+"""Below this many light-vertex pairs, every method takes milliseconds: choose without
+computing any fact. ``exact``, unless ``culled``'s compiled kernel is already loaded in the
+process (then it costs less whatever the count); loading it (numba's import) would cost
+more than the whole evaluation (``aclight diff`` on the hall starts in well under 0.5 s)."""
 
 # Cost model, seconds = overhead + per_unit · units, fitted to `aclight bench` on the
 # generated scenes (see COST_UNITS for the units). Only the ratios between methods matter
@@ -357,13 +360,26 @@ def bounds(facts: SceneFacts, engine: str = "retail") -> dict[str, float]:
     return {m: b for m, b in every.items() if METHODS[m].serves(engine)}
 
 
-def _small_choice(facts: SceneFacts, tolerance_steps: float, engine: str = "retail") -> Choice:
-    """``exact`` for a scene of at most ``SMALL_SCENE_PAIRS`` pairs, and why."""
-    return Choice(
-        "exact", tolerance_steps, facts, {"exact": 0.0}, {"exact": estimate_seconds(facts, "exact")},
-        (f"exact: {facts.dense_pairs:,} pairs, at most {SMALL_SCENE_PAIRS:,}: no other method"
-         " can save what checking the scene would cost",), engine,
-    )
+def _kernel_loaded() -> bool:
+    """Whether ``culled``'s compiled kernel is loaded in this process already (asked without
+    loading it)."""
+    kernels = sys.modules.get("aclight.kernels")
+    return kernels is not None and "kernel" in kernels._STATE and kernels.available()
+
+
+def _small_choice(facts: SceneFacts, tolerance_steps: float, engine: str = "retail", evaluated: bool = False) -> Choice:
+    """For a scene of at most ``SMALL_SCENE_PAIRS`` pairs: ``culled`` when its compiled kernel
+    is loaded already and costs no more than a dense method whatever the count, else
+    ``exact`` (always when the engines' own, exact, evaluation is at hand: ``evaluated``);
+    and why."""
+    small = f"{facts.dense_pairs:,} pairs, at most {SMALL_SCENE_PAIRS:,}"
+    if not evaluated and _kernel_loaded() and _pairs_decide_nothing():
+        method, why = "culled", (f"culled: {small}, and its compiled kernel is loaded in this process:"
+                                 " it costs less than exact whatever the pairs")
+    else:
+        method, why = "exact", f"exact: {small}: no other method can save what checking the scene would cost"
+    return Choice(method, tolerance_steps, facts, {method: 0.0}, {method: estimate_seconds(facts, method)},
+                  (why,), engine)
 
 
 def choose(
@@ -473,7 +489,7 @@ def apply_method(evaluation, method: str = "auto", tolerance_steps: float = DEFA
     if method in ("auto", "exact") and (method == "exact" or vertices * len(pool) <= SMALL_SCENE_PAIRS):
         # the engines themselves are exact: nothing to build or recompute (as choose would say)
         if method == "auto":
-            return evaluation, _small_choice(facts, tolerance_steps, first)
+            return evaluation, _small_choice(facts, tolerance_steps, first, evaluated=True)
         return evaluation, Choice("exact", tolerance_steps, facts, reasons=("exact: asked for with --method",),
                                   engine=first)
     scene, spans = frame_scene(evaluation)

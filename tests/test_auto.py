@@ -117,8 +117,9 @@ def test_default_tolerance_is_half_a_step():
 # ----------------------------------------------------------------------------- the choice itself
 
 
-def test_small_scenes_take_exact_without_any_fact():
+def test_small_scenes_take_exact_without_any_fact(monkeypatch):
     needs_hall()
+    monkeypatch.setattr(auto, "_kernel_loaded", lambda: False)  # as in a fresh process
     s = scene("hall", 0)
     assert s.n_vertices * len(s.lights) <= auto.SMALL_SCENE_PAIRS
     choice = choose(s)
@@ -127,6 +128,30 @@ def test_small_scenes_take_exact_without_any_fact():
     assert choice.facts.max_reaching is None and choice.facts.select_misses is None
     assert choice.bounds == {"exact": 0.0}
     assert len(choice.reasons) == 1 and choice.reasons[0].startswith("exact:")
+
+
+def test_a_small_scene_takes_culled_once_its_compiled_kernel_is_loaded(monkeypatch):
+    # the hall: exact takes some 3 ms, culled with its kernel loaded 0.4 ms; loading the
+    # kernel is what a small scene must not pay for
+    needs_hall()
+    from aclight import kernels
+    from aclight.methods import use_compiled
+
+    s = scene("hall", 0)
+    for engine in ("retail", "acdream"):
+        if not kernels.available():
+            assert not auto._kernel_loaded()
+            assert choose(s, engine=engine).method == "exact"  # (no numba here: the numpy path)
+            continue
+        assert use_compiled() and auto._kernel_loaded()
+        choice = choose(s, engine=engine)
+        assert choice.method == "culled" and choice.bounds == {"culled": 0.0}
+        assert choice.facts.reachable_pairs is None  # still no per-cell fact
+        assert choice.reasons[0].startswith("culled:") and "loaded" in choice.reasons[0]
+        assert choice.run(s).tobytes() == METHODS["exact"](s, engine=engine).tobytes()  # exact's bits
+        monkeypatch.setenv("ACLIGHT_NO_NUMBA", "1")  # turned off: nothing is loaded that counts
+        assert not auto._kernel_loaded() and choose(s, engine=engine).method == "exact"
+        monkeypatch.delenv("ACLIGHT_NO_NUMBA")
 
 
 def test_the_small_scene_threshold_counts_vertices_times_lights():

@@ -444,7 +444,10 @@ def test_cli_bench_json():
     assert isinstance(doc["notes"], list) and doc["notes"]
     by = {r["method"]: r for r in retail}
     assert by["exact"]["speedup"] == 1.0 and by["culled"]["vertex_error"]["max"] == 0.0
-    assert by["auto"]["note"] == "chose exact"  # the hall is a small scene
+    # the hall is a small scene: exact, unless culled's kernel is loaded (the bench loads it)
+    from aclight import kernels
+
+    assert by["auto"]["note"] == ("chose culled" if kernels.available() else "chose exact")
     assert all(r["pairs"] == r["vertices"] * r["lights"] for r in doc["rows"])
     assert isinstance(doc["targets"], list)
 
