@@ -274,13 +274,15 @@ def _light_facts(scene: SceneArrays, rows: np.ndarray, reach: np.ndarray, lo: np
 
 def scene_facts(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, full: bool = True) -> SceneFacts:
     """The facts ``choose`` uses; with ``full`` False only the sizes (no per-cell work)."""
-    rows, reach = _reach(scene.lights)
+    dynamic = int(np.count_nonzero(scene.lights.is_dynamic))
+    n_lights = len(scene.lights.is_dynamic) - dynamic + min(dynamic, MAX_LIGHTS)  # as _reach's rows
     base = SceneFacts(
-        vertices=scene.n_vertices, lights=int(rows.size), cells=scene.n_cells,
-        dense_pairs=scene.n_vertices * int(rows.size), quantize=options.quantize,
+        vertices=scene.n_vertices, lights=n_lights, cells=scene.n_cells,
+        dense_pairs=scene.n_vertices * n_lights, quantize=options.quantize,
     )
-    if not full or rows.size == 0 or scene.n_cells == 0:
+    if not full or n_lights == 0 or scene.n_cells == 0:
         return base
+    rows, reach = _reach(scene.lights)
     counts = np.diff(scene.vertex_start)
     sizes = [n for n, wanted in ((FIRST_SAMPLE_CELLS, _pairs_decide_nothing()), (FACT_SAMPLE_CELLS, True))
              if wanted and n < scene.n_cells]
