@@ -34,7 +34,19 @@ def test_numbers_keep_nan_and_infinity_and_swatches_survive_huge_values():
     # 1e308 · 255 overflows int(); the swatch clamps first and shows the number as it is
     shown = report.swatch((1e308, math.nan, 0.25))
     assert shown.plain == "██ 1e+308 NaN 0.250"  # not its 309 digits
-    assert shown.style == "rgb(255,0,64)"  # the block: full red, NaN as 0, 0.25·255 rounded
+    block = [span for span in shown.spans if span.start == 0]
+    assert [(b.end, str(b.style)) for b in block] == [(2, "rgb(255,0,64)")]  # full red, NaN as 0, 0.25·255 rounded
+
+
+def test_a_swatch_colours_its_block_only_and_its_numbers_stay_in_the_terminals_colour():
+    # a white light's numbers in white vanish on a light terminal, a dark one's on a dark one
+    console = Console(width=80, color_system="truecolor", force_terminal=True, record=True,
+                      file=open("/dev/null", "w"))
+    for rgb in ((1.0, 1.0, 1.0), (0.05, 0.05, 0.1)):
+        for text in (report.swatch(rgb), report.swatch(rgb, with_numbers=False)):
+            parts = list(text.render(console))
+            coloured = "".join(s.text for s in parts if s.style and s.style.color is not None)
+            assert coloured == "██", (rgb, [(s.text, str(s.style)) for s in parts])
 
 
 def test_a_diagnostic_line_is_file_line_severity_message_code():

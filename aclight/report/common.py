@@ -69,7 +69,9 @@ def swatch(rgb: Sequence[float] | None, with_numbers: bool = True) -> Text:
     r, g, b = (_byte(c) for c in rgb[:3])
     # a block in the colour's foreground, the numbers apart in the terminal's own colour:
     # a background style would carry over to them and hide light text on a light colour
-    out = Text("██", style=f"rgb({r},{g},{b})")
+    # (a Text's own style covers all it holds: the block is a span of its own)
+    out = Text()
+    out.append("██", style=f"rgb({r},{g},{b})")
     if with_numbers:
         out.append(Text(" "))
         out.append_text(vector(rgb[:3], 3))
