@@ -1060,7 +1060,7 @@ def bench_methods(
     if checks:
         out.print(report.targets_view(checks))
     for note in notes:
-        out.print(note, markup=False, soft_wrap=True)
+        out.print(note, markup=False)  # wrapped at words to the terminal
     if chart is not None:
         out.print(f"charts written to {chart}", markup=False, soft_wrap=True)
 

@@ -118,7 +118,24 @@ def test_stability_cells_and_the_bench_tables_take_rows_and_return_tables():
     cell = StabilityCell(method="m", condition="c", status="ok", steps=38.25, worst_vertex=0, steps_vs_exact=None,
                          vertices=3, nonfinite=0, both_nonfinite=0, message=None)
     assert report.cell_text(cell) == ("38.2", "red")
-    assert isinstance(report.parse_table([]), Table)
+    report.parse_table([])  # no rows: the table and its notes, no target to name
+
+
+def test_the_parse_bench_table_gives_a_row_one_line_at_80_columns():
+    from aclight.bench import MemoryCheck, ParseRow
+
+    rows = [ParseRow(form=form, mode=mode, size_mb=300, seconds=1.4, mb_per_s=214.1, target_mb_per_s=target,
+                     frames=4815, lights=577_760, diagnostics=0, peak_rss_mb=98, baseline_rss_mb=20,
+                     floor_mb_per_s=423)
+            for form, target in (("dt", 100), ("printf", 200)) for mode in ("json", "arrays")]
+    shown = text_of(report.parse_table(rows, [MemoryCheck("dt", "json", 10, 300, 88, 95)]), width=80)
+    lines = shown.splitlines()
+    assert max(len(line.rstrip()) for line in lines) <= 80
+    records = [line for line in lines if line.startswith("records")]
+    assert [line.split()[:2] for line in records] == [["records", "--json"], ["records", "arrays"]]
+    assert "1.07×" in records[0] and "423 51%" in records[0] and "577,760" in records[0]
+    assert "(dt 100 MB/s, records 200 MB/s)" in " ".join(lines)
+    assert any(line.startswith("peak memory dt --json: 88 MB at 10 MB, 95 at 300 MB: 1.08× (≤ 1.2×) met") for line in lines)
 
 
 def test_the_watch_view_fits_a_short_terminal_and_keeps_the_dynamic_lights():

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
@@ -41,7 +42,9 @@ def method_table(rows, ceiling: float | None = None) -> Table:
     for name, justify in (("scene", "left"), ("method", "left"), ("V×L", "right"),
                           ("median s\nmin–max\n×exact", "right"), ("pairs/s\n÷ceiling", "right"),
                           ("err vertex\nerr wall", "right")):
-        table.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
+        # a method's note wraps in its column; every figure stays on its lines
+        table.add_column(name, justify=justify, no_wrap=name != "method",  # type: ignore[arg-type]
+                         max_width=28 if name == "method" else None)
     last = None
     for r in rows:
         method = Text(r.method, style="bold" if r.chosen_by_auto else "")
@@ -79,10 +82,10 @@ def targets_view(checks) -> Table:
 
 def fragment_table(rows) -> Table:
     """acdream's fragment clamp: the closed form against k samples a triangle."""
-    table = PlainTable(title="acdream's fragment clamp (acdream-fixd lit): closed form against k samples a triangle",
-                  title_justify="left", header_style="bold")
-    for name in ("scene", "method", "triangles", "median s", "× closed form", "triangle err max/mean/p95"):
-        table.add_column(name, justify="left" if name in ("scene", "method") else "right")
+    table = compact_table(title="acdream's fragment clamp (acdream-fixd lit): closed form against k samples"
+                                " a triangle", title_justify="left")
+    for name in ("scene", "method", "triangles", "median s", "× closed\nform", "triangle err\nmax/mean/p95"):
+        table.add_column(name, justify="left" if name in ("scene", "method") else "right", no_wrap=True)
     last = None
     for r in rows:
         table.add_row(r.scene if r.scene != last else "", r.method, f"{r.triangles:,}", f"{r.median_s:.5f}",
@@ -94,48 +97,53 @@ def fragment_table(rows) -> Table:
     return table
 
 
-def parse_table(rows, memory=()) -> Table:
-    """`aclight bench parse`: a row a (form, output, size), then the memory checks."""
-    table = PlainTable(
-        title="aclight parse speed (one core, fresh process per row, import time excluded)",
-        title_justify="left",
-    )
+def parse_table(rows, memory=()) -> Group:
+    """`aclight bench parse`: a row a (form, output, size), one line each at 80 columns,
+    then what the columns mean and the memory checks, as wide as the terminal."""
+    title = Text("aclight parse speed: one core, a fresh process a row, imports excluded", style="bold")
+    table = compact_table()
     for name, justify in (
-        ("form, output", "left"), ("MB", "right"), ("s", "right"),
-        ("MB/s", "right"), ("vs target", "right"), ("floor MB/s", "right"),
-        ("paced", "right"), ("lights", "right"), ("peak MB", "right"),
+        ("form", "left"), ("output", "left"), ("MB", "right"), ("s", "right"),
+        ("MB/s", "right"), ("vs\ntarget", "right"), ("floor\nMB/s", "right"),
+        ("paced", "right"), ("lights", "right"), ("peak\nMB", "right"),
     ):
-        table.add_column(name, justify=justify)
+        table.add_column(name, justify=justify, no_wrap=True)
+    targets = {}
     for r in rows:
+        form = "records" if r.form == "printf" else r.form
         style = ("green" if r.ratio >= 1 else "red") if r.mode == "json" else ""
+        if r.mode == "json":
+            targets[form] = r.target_mb_per_s
         table.add_row(
-            f"{'records' if r.form == 'printf' else r.form}\n{'--json' if r.mode == 'json' else 'arrays'}",
+            form,
+            "--json" if r.mode == "json" else "arrays",
             f"{r.size_mb:.0f}",
             f"{r.seconds:.2f}",
             Text(f"{r.mb_per_s:.1f}", style=style),
-            Text(f"{r.ratio:.2f}× of {r.target_mb_per_s:.0f}", style=style) if r.mode == "json" else "",
-            f"{r.floor_mb_per_s:.0f} ({r.floor_share:.0%})",
+            Text(f"{r.ratio:.2f}×", style=style) if r.mode == "json" else "",
+            f"{r.floor_mb_per_s:.0f} {r.floor_share:.0%}",
             f"{r.paced_ratio:.2f}×" if r.mode == "json" else "",
             f"{r.lights:,}",
             f"{r.peak_rss_mb:.0f}",
         )
     notes = [
         f"peak memory {'records' if m.form == 'printf' else m.form} {'--json' if m.mode == 'json' else 'arrays'}:"
-        f" {m.small_peak_mb:.0f} MB at {m.small_mb:.0f} MB, {m.large_peak_mb:.0f} MB at {m.large_mb:.0f} MB,"
-        f" {m.growth:.2f}× (limit {m.limit:.1f}×) {'met' if m.met else 'NOT met'}"
+        f" {m.small_peak_mb:.0f} MB at {m.small_mb:.0f} MB, {m.large_peak_mb:.0f} at {m.large_mb:.0f} MB:"
+        f" {m.growth:.2f}× (≤ {m.limit:.1f}×) {'met' if m.met else 'NOT met'}"
         for m in memory
     ]
-    table.caption = "\n".join([
+    shown = ", ".join(f"{form} {mb:.0f} MB/s" for form, mb in targets.items())
+    notes = Text("\n".join([
         "--json: parse --json to a null device; arrays: the decoded, checked lights engines read.",
+        f"vs target: MB/s over the target's{f' ({shown})' if shown else ''}.",
         "floor: reading, decoding and splitting the same file into lines in Python alone, same"
-        " process (and aclight's share of it): it tells a slow machine from a slow parser.",
-        "vs target: MB/s over the target's. paced: the share of the floor over the share the"
-        " target asked for when it was set (dt 100 of a 359 MB/s floor, records 200 of 543):"
-        " the ratio at this machine's pace today, beside the target's own.",
+        " process, and aclight's share of it: it tells a slow machine from a slow parser.",
+        "paced: the share of the floor over the share the target asked for when it was set"
+        " (dt 100 of a 359 MB/s floor, records 200 of 543): the ratio at this machine's pace"
+        " today, beside the target's own.",
         *notes,
-    ])
-    table.caption_justify = "left"
-    return table
+    ]))
+    return Group(title, table, notes)
 
 
 def cold_start_table(rows) -> Table:
