@@ -848,19 +848,20 @@ def scripts(
     ] = None,
 ) -> None:
     """List the cdb capture scripts, or print one (save it with --out and run it with $$><)."""
+    from .report.common import compact_table
     from .scripts import all_scripts, get_script, script_bytes
 
     if name is None:
-        table = Table(title="cdb capture scripts (run in cdb with $$><path)", title_justify="left")
-        table.add_column("name")
-        table.add_column("breaks at")
-        table.add_column("captures")
+        table = compact_table(title="cdb capture scripts (run in cdb with $$><path)", title_justify="left")
+        table.add_column("name", no_wrap=True)
+        table.add_column("breaks at", no_wrap=True)
+        table.add_column("captures")  # the one column that wraps at 80
         for s in all_scripts():
             table.add_row(s.name, s.breaks_at, s.summary)
         out.print(table)
         folder = all_scripts()[0].path.parent if all_scripts() else None
-        out.print(f"in {folder}; `aclight scripts NAME --out NAME.cdb` saves one for cdb", markup=False,
-                  soft_wrap=True)
+        out.print("`aclight scripts NAME --out NAME.cdb` saves one for cdb; they are in", markup=False)
+        out.print(f"  {folder}", markup=False, soft_wrap=True)  # a path stays whole
         return
     try:
         chosen = get_script(name)
