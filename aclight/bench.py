@@ -818,7 +818,7 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
             continue
         mine_s, best_s = auto.head_to_head or (auto.median_s, best.median_s)
         ratio = mine_s / best_s
-        how = f", medians of {auto.head_to_head_runs} alternating runs" if auto.head_to_head else ""
+        how = f" (medians of {auto.head_to_head_runs} alternating runs)" if auto.head_to_head else ""
         within = auto.vertex_error.max <= tolerance_steps and not auto.vertex_error.nonfinite
         measured = fastest_within(mine, tolerance_steps)
         aside = ""
@@ -826,7 +826,8 @@ def target_checks(rows: list[MethodRow], ceiling: float, tolerance_steps: float,
             aside = (f"; {auto.median_s / measured.median_s:.2f}× {measured.method}, which has no"
                      " bound but landed within it here")
         on = scene if engine == "retail" else f"{scene}, {engine}"
-        checks.append((f"auto on {on} ({auto.note}) ÷ fastest bounded within tolerance ({best.method}{how})",
+        chose = auto.note.removeprefix(f"{engine}; ")  # (the row's note names a non-retail engine)
+        checks.append((f"auto on {on} ({chose}) ÷ {best.method}, the fastest bounded within tolerance{how}",
                        f"{ratio:.2f}×, error {auto.vertex_error.max:.3g} steps{aside}",
                        f"≤ {AUTO_SLACK:.2f}×, ≤ {tolerance_steps:g} steps", ratio <= AUTO_SLACK and within))
     if peak_rss_mb is not None and any(r.scene == "dungeon" for r in rows):

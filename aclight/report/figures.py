@@ -72,9 +72,10 @@ def method_table(rows, ceiling: float | None = None) -> Table:
 
 def targets_view(checks) -> Table:
     """The issue's targets, each measured as a ratio in the same run."""
-    table = PlainTable(title="targets", title_justify="left", header_style="bold")
+    table = compact_table(title="targets", title_justify="left", show_lines=True)
     for name in ("target", "measured", "needed", "met"):
-        table.add_column(name, justify="left" if name == "target" else "right")
+        table.add_column(name, justify="left" if name in ("target", "measured") else "right",
+                         no_wrap=name in ("needed", "met"))
     for label, measured, needed, met in checks:
         table.add_row(label, measured, needed, Text("yes" if met else "no", style="green" if met else "red"))
     return table
