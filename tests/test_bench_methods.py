@@ -537,3 +537,20 @@ def test_chart_labels_that_would_print_over_each_other_are_raised():
     assert _label_levels([(0.0080, 0.0, "auto"), (0.0079, 0.0, "culled")]) == [1, 0]
     # an error the axis draws at 0 (float32-checked's hundredths of a step) shares 0's row
     assert _label_levels([(0.6, 0.0004, "float32-checked"), (1.1, 0.0, "exact")]) == [0, 1]
+
+
+def test_the_methods_table_keeps_names_and_figures_whole_at_80_columns():
+    # the dungeon's red errors are the widest figures; a wrapping note took the method's room
+    from rich.console import Console
+
+    from aclight import report
+
+    rows = [row(m, 0.0052, 2e2, scene="dungeon", vertices=1_020_000, lights=3606)
+            for m in ("float32-checked", "wall-centre", "select8")]
+    rows.append(row("compiled C (refbake.c)", 1e-4, scene="dungeon", note="cc -O2 -ffp-contract=off; 37.3 pairs"))
+    console = Console(width=80, record=True, color_system=None, file=open("/dev/null", "w"))
+    console.print(report.method_table(rows, 1.8e9))
+    lines = console.export_text().splitlines()
+    assert max(map(len, lines)) <= 80 and not any("…" in line for line in lines)
+    assert sum(line.split()[:2] == ["dungeon", "float32-checked"] for line in lines) == 1
+    assert sum("v 2e+02/2e+02/2e+02" in line for line in lines) == 3

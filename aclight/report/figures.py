@@ -42,9 +42,10 @@ def method_table(rows, ceiling: float | None = None) -> Table:
     for name, justify in (("scene", "left"), ("method", "left"), ("V×L", "right"),
                           ("median s\nmin–max\n×exact", "right"), ("pairs/s\n÷ceiling", "right"),
                           ("err vertex\nerr wall", "right")):
-        # a method's note wraps in its column; every figure stays on its lines
+        # a method's note wraps in its column (its name stays whole); every figure stays on its lines
         table.add_column(name, justify=justify, no_wrap=name != "method",  # type: ignore[arg-type]
-                         max_width=28 if name == "method" else None)
+                         min_width=len("float32-checked") if name == "method" else None,
+                         max_width=28 if name == "method" else None, overflow="fold")
     last = None
     for r in rows:
         method = Text(r.method, style="bold" if r.chosen_by_auto else "")
