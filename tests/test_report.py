@@ -135,6 +135,7 @@ def test_the_parse_bench_table_gives_a_row_one_line_at_80_columns():
     assert [line.split()[:2] for line in records] == [["records", "--json"], ["records", "arrays"]]
     assert "1.07×" in records[0] and "423 51%" in records[0] and "577,760" in records[0]
     assert "(dt 100 MB/s, records 200 MB/s)" in " ".join(lines)
+    assert "(dt 100 of 359, records 200 of 543 MB/s)" in " ".join(lines)
     assert any(line.startswith("peak memory dt --json: 88 MB at 10 MB, 95 at 300 MB: 1.08× (≤ 1.2×) met") for line in lines)
 
 

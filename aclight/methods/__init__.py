@@ -242,7 +242,7 @@ def culled(scene: SceneArrays, options: Options = DEFAULT_OPTIONS, engine: str =
     vertex's light sum once every channel reached 1 where a clamp at 1 follows and no term
     is negative. ``compiled`` None: the compiled kernel
     when numba is there, else numpy (the same bits). ``stats`` (2,) int64: the compiled
-    kernel adds the pairs it evaluated and those it screened out by distance."""
+    kernel adds the pairs it evaluated (whose gate passed) and the others it visited."""
     if compiled is None:
         compiled = use_compiled()
     if not compiled:

@@ -391,8 +391,10 @@ class LightColumns:
     I: np.ndarray  # (n, fields) every field as int
     S: np.ndarray  # (n, fields) what is known of each field
     L: np.ndarray  # (n, fields) line of each field
-    within: tuple | None = field(default=None, repr=False, compare=False)
-    """(columns, first row, past the last) when these are rows of larger columns."""
+    _words: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """The records' direct lane: (n, light words) the dwords each row was read from."""
+    _lines: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """The first line of each row's dump, once worked out (or given by the direct lane)."""
 
     def __len__(self) -> int:
         return len(self.slots)
@@ -420,14 +422,13 @@ class LightColumns:
         """(n, light words) the dwords each row was read from, when every field of every
         row is those words read exactly (the records' direct lane): then a row's list, slot
         and words are all it is. None otherwise."""
-        return self.__dict__.get("_words")
+        return self._words
 
     def lines(self) -> np.ndarray:
         """The first line of each row's dump (worked out once: the columns do not change)."""
-        got = self.__dict__.get("_lines")
-        if got is None:
-            got = self._lines = np.where(self.L > 0, self.L, np.iinfo(self.L.dtype).max).min(axis=1)
-        return got
+        if self._lines is None:
+            self._lines = np.where(self.L > 0, self.L, np.iinfo(self.L.dtype).max).min(axis=1)
+        return self._lines
 
     def models(self) -> list[Light]:
         """One model per light, with the path its list gives it (§1)."""
@@ -638,12 +639,11 @@ def _scatter(rec: _Records, state, bits, line) -> list[tuple[int, int, int, str]
     bits.reshape(-1)[index] = words
     line.reshape(-1)[index] = lines
     maybe = np.flatnonzero((words & 0x7F800000) == 0x7F800000)  # NaN or infinity as a float
-    found = []
-    for k in maybe.tolist():
-        hit, local = divmod(int(index[k]), WORDS)
-        if _FLOAT_WORD[local]:
-            found.append((hit, local, int(lines[k]), f"0x{int(words[k]):08x}"))
-    return found
+    hit, local = np.divmod(index[maybe], WORDS)
+    floats = _FLOAT_WORD[local]  # (an int word's bits may read as one: -1 does)
+    maybe, hit, local = maybe[floats], hit[floats], local[floats]
+    return [(h, w, int(lines[k]), f"0x{int(words[k]):08x}")
+            for k, h, w in zip(maybe.tolist(), hit.tolist(), local.tolist())]
 
 
 _SLOTS = layouts.STATIC_CAPACITY + layouts.DYNAMIC_CAPACITY
@@ -685,18 +685,16 @@ class _SlotRecords:
             return None
         first, lengths = rec.first, rec.lengths
         end = first + lengths
-        outside = (first >= 0) & (end <= WORDS) & (
-            (end <= _STATIC0) | ((first >= _STATIC_END) & (end <= _DYNAMIC0)) | (first >= _DYNAMIC_END)
-        )
+        outside = np.zeros(len(first), bool)
+        for lo, hi in _OUTSIDE_SLOTS:
+            outside |= (first >= lo) & (end <= hi)
         slot = np.full(len(first), -1, np.int64)
-        offset = 0
-        for _, _, base, capacity in _LISTS:
+        for (_, _, base, capacity), offset in zip(_LISTS, _LIST_SLOT0):
             rel = first - base
             whole = (lengths == _LIGHT_WORDS) & (rel >= 0) & (rel % _LIGHT_WORDS == 0) & (
                 rel < capacity * _LIGHT_WORDS
             )
             slot[whole] = offset + rel[whole] // _LIGHT_WORDS
-            offset += capacity
         is_slot = slot >= 0
         if not (outside | is_slot).all():
             return None
@@ -729,6 +727,8 @@ _LISTS = (
     ("static", 0x104 // 4, _STATIC0, layouts.STATIC_CAPACITY),
     ("dynamic", 0x35A8 // 4, _DYNAMIC0, layouts.DYNAMIC_CAPACITY),
 )
+_LIST_SLOT0 = tuple(sum(capacity for *_, capacity in _LISTS[:k]) for k in range(len(_LISTS)))
+"""Each list's first slot in the slots taken together (static, then dynamic)."""
 
 
 def decode_batch(
@@ -854,13 +854,8 @@ def _decode(
             name: dumped[b] if b in dumped else np.arange(sizes[b])
             for (name, *_), (sizes, dumped) in zip(_LISTS, decoded_slots)
         }
-    if direct is not None and not all(
-        ((head_ints[:, 1 + k] >= 0) & (head_ints[:, 1 + k] <= capacity)).all()
-        for k, (*_, capacity) in enumerate(_LISTS)
-    ):
-        return None
     for k, (list_name, count_word, first, capacity) in enumerate(_LISTS):
-        list_offset = k * layouts.STATIC_CAPACITY  # its slots' columns in `direct.start`
+        list_offset = _LIST_SLOT0[k]  # its slots' columns in `direct.start`
         counts = [h[4 + k] for h in headers]
 
         def dumped_slots(b: int) -> np.ndarray:
@@ -870,14 +865,14 @@ def _decode(
 
         sizes = []  # slots 0..size-1 of a frame whose count is known
         dumped = {}  # the slots dumped of a frame whose count is not
-        if direct is not None:  # every count is known and in range (checked above)
-            sizes, counts = head_ints[:, 1 + k].tolist(), ()
-        for b, count in enumerate(counts):
+        for b, count in enumerate(counts):  # (the direct lane knows every count: its header is plain)
             if count is None:
                 dumped[b] = dumped_slots(b)
                 sizes.append(len(dumped[b]))
             else:
                 if not 0 <= count <= capacity:
+                    if direct is not None:
+                        return None  # the image says it, and reads what the slots hold
                     at = int(line[b, count_word]) or None
                     msg = f"num_{list_name}_lights is {count}: the client has {capacity} slots"
                     report(_diag(at, "error", "bad-count", msg, None))

@@ -19,7 +19,7 @@ from typing import TextIO
 
 import numpy as np
 
-from .image import _FLOAT_COLS, _INT_COLS, LightColumns, group_rows, light_records
+from .image import _FLOAT_COLS, _INT_COLS, MAX_BATCH, LightColumns, group_rows, light_records
 from .stream import FrameData
 from .values import spell_nonfinite
 
@@ -30,9 +30,9 @@ _FLOAT_INDEX = np.flatnonzero(_FLOAT_COLS)
 _OF_WORDS = 1 << 40
 """Marks the first lane of a light keyed by its words, so it never meets one keyed by its
 fields."""
-_WRITE_BATCH = 128
+_WRITE_BATCH = MAX_BATCH
 """Hits whose text is made in one pass before it is written: enough to spread numpy's
-per-call cost (the parser's batch, ``image.MAX_BATCH``), few enough that the text held at
+per-call cost (the parser's batch), few enough that the text held at
 once stays a few MB (about 3.5 MB for 128 hits of the hall's 40 lights)."""
 _TEMPLATE_CACHE = 4096
 """Distinct lights whose JSON is remembered across batches (a capture has tens)."""
@@ -168,7 +168,6 @@ class JsonWriter:
                 for whole, lo, hi in frame.world.runs():
                     by_list.setdefault(whole.list_name, []).append((k, whole, lo, hi))
         per_frame: list[list[str]] = [[] for _ in frames]
-        counts = [0] * len(frames)
         for list_name in sorted(by_list, key=_LIST_ORDER.__getitem__):
             parts = by_list[list_name]
             spans: list[list] = []  # [columns, first row, past the last, first part, past the last]
@@ -184,7 +183,6 @@ class JsonWriter:
                     if per_frame[k]:
                         per_frame[k].append(",")
                     per_frame[k] += pieces
-                    counts[k] += z - a
         out = []
         for k, frame in enumerate(frames):
             fallback = frame.world.fallback if frame.world is not None else None
@@ -196,7 +194,7 @@ class JsonWriter:
                 items.sort(key=lambda t: (t[0], t[1]))
                 out.append(([",".join(t[2] for t in items)], len(items)))
             else:
-                out.append((per_frame[k], counts[k]))
+                out.append((per_frame[k], frame.world.light_count if frame.world is not None else 0))
         return out
 
     def _distinct(self, cols: LightColumns) -> tuple[list[int], np.ndarray]:

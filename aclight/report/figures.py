@@ -110,12 +110,12 @@ def parse_table(rows, memory=()) -> Group:
         ("paced", "right"), ("lights", "right"), ("peak\nMB", "right"),
     ):
         table.add_column(name, justify=justify, no_wrap=True)
-    targets = {}
+    targets = {}  # form: (target MB/s, the floor it was set against)
     for r in rows:
         form = "records" if r.form == "printf" else r.form
         style = ("green" if r.ratio >= 1 else "red") if r.mode == "json" else ""
         if r.mode == "json":
-            targets[form] = r.target_mb_per_s
+            targets[form] = (r.target_mb_per_s, r.target_mb_per_s / r.target_floor_share)
         table.add_row(
             form,
             "--json" if r.mode == "json" else "arrays",
@@ -134,15 +134,16 @@ def parse_table(rows, memory=()) -> Group:
         f" {m.growth:.2f}× (≤ {m.limit:.1f}×) {'met' if m.met else 'NOT met'}"
         for m in memory
     ]
-    shown = ", ".join(f"{form} {mb:.0f} MB/s" for form, mb in targets.items())
+    shown = ", ".join(f"{form} {mb:.0f} MB/s" for form, (mb, _) in targets.items())
+    floors = ", ".join(f"{form} {mb:.0f} of {floor:.0f}" for form, (mb, floor) in targets.items())
     notes = Text("\n".join([
         "--json: parse --json to a null device; arrays: the decoded, checked lights engines read.",
         f"vs target: MB/s over the target's{f' ({shown})' if shown else ''}.",
         "floor: reading, decoding and splitting the same file into lines in Python alone, same"
         " process, and aclight's share of it: it tells a slow machine from a slow parser.",
         "paced: the share of the floor over the share the target asked for when it was set"
-        " (dt 100 of a 359 MB/s floor, records 200 of 543): the ratio at this machine's pace"
-        " today, beside the target's own.",
+        f"{f' ({floors} MB/s)' if floors else ''}: the ratio at this machine's pace today,"
+        " beside the target's own.",
         *notes,
     ]))
     return Group(title, table, notes)
